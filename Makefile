@@ -1,0 +1,65 @@
+# franka_robot_controller_pi: setup, demo, tests, benchmarks and experiments.
+# `make demo` and `make test` work on a fresh Debian 12 machine as root.
+SHELL := /bin/bash
+ROOT  := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
+VENV  := $(ROOT)/.venv
+WS    := $(ROOT)/.ws
+PY    := $(VENV)/bin/python
+PKG   := franka_robot_controller_pi
+
+.PHONY: all setup deps venv build demo test unit rostest lint bench experiments clean help
+
+all: setup
+
+help:
+	@echo "make demo         install everything, run the trapezoid controller demo on the simulator"
+	@echo "make test         install everything, run lint, unit tests and rostests"
+	@echo "make setup        install Debian packages, the venv and build the catkin workspace"
+	@echo "make bench        write docs/BENCHMARKS.md"
+	@echo "make experiments  reproduce the paper's experiments into docs/experiments/"
+	@echo "make clean        remove the venv and the workspace"
+
+setup: build
+
+deps: $(WS)/.deps-stamp
+$(WS)/.deps-stamp: tools/debian-packages.txt tools/install-debian-deps.sh
+	tools/install-debian-deps.sh
+	mkdir -p $(WS) && touch $@
+
+venv: $(VENV)/.pip-stamp
+$(VENV)/.pip-stamp: requirements.txt $(WS)/.deps-stamp
+	test -x $(PY) || /usr/bin/python3 -m venv --system-site-packages $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt
+	touch $@
+
+build: $(WS)/.build-stamp
+$(WS)/.build-stamp: $(VENV)/.pip-stamp CMakeLists.txt package.xml setup.py \
+		$(wildcard msg/*.msg srv/*.srv action/*.action scripts/*)
+	mkdir -p $(WS)/src
+	ln -sfn $(ROOT) $(WS)/src/$(PKG)
+	cd $(WS) && source $(VENV)/bin/activate && \
+	  catkin_make -DPYTHON_EXECUTABLE=$(PY) -DCATKIN_ENABLE_TESTING=ON \
+	    -DCMAKE_BUILD_TYPE=Release > $(WS)/build.log 2>&1 \
+	  || { tail -40 $(WS)/build.log; echo "catkin_make failed; full log: $(WS)/build.log"; exit 1; }
+	touch $@
+
+demo: build
+	./env.sh $(PY) -m $(PKG).demo --out $(ROOT)/out/demo
+
+test: build
+	./env.sh tools/run_tests.sh
+
+unit: build
+	./env.sh tools/run_tests.sh --unit-only
+
+lint: build
+	./env.sh ruff check src scripts test tools
+
+bench: build
+	./env.sh $(PY) -m $(PKG).bench --out $(ROOT)/docs/BENCHMARKS.md
+
+experiments: build
+	./env.sh $(PY) -m $(PKG).experiments --out $(ROOT)/docs/experiments
+
+clean:
+	rm -rf $(VENV) $(WS)

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Run a command inside the built environment (venv + catkin devel space):
+#     ./env.sh roslaunch franka_robot_controller_pi franka_sim.launch
+# or set up the current shell:
+#     source ./env.sh
+# Build the environment first with `make setup` (make demo / make test do it too).
+_frcpi_root="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+_frcpi_sourced=0
+(return 0 2>/dev/null) && _frcpi_sourced=1
+if [ ! -f "$_frcpi_root/.ws/devel/setup.bash" ] || [ ! -x "$_frcpi_root/.venv/bin/python" ]; then
+  echo "env.sh: the environment is not built yet; run 'make setup' in $_frcpi_root" >&2
+  if [ "$_frcpi_sourced" = 1 ]; then return 1; else exit 1; fi
+fi
+# shellcheck disable=SC1091
+source "$_frcpi_root/.venv/bin/activate"
+# shellcheck disable=SC1091
+source "$_frcpi_root/.ws/devel/setup.bash"
+export FRANKA_PI_ROOT="$_frcpi_root"
+if [ "$_frcpi_sourced" = 0 ]; then
+  if [ $# -eq 0 ]; then
+    echo "usage: ./env.sh COMMAND [ARGS...]   or   source ./env.sh" >&2
+    exit 2
+  fi
+  exec "$@"
+fi
+unset _frcpi_sourced

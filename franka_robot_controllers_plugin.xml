@@ -1,0 +1,34 @@
+<!-- Controller types of franka_robot_controller_pi, resolved by the controller manager.
+     "path" is the Python package; "type" is module.Class, imported on load. -->
+<library path="franka_robot_controller_pi.controllers">
+  <class name="franka_robot_controllers/JointPositionExampleController"
+         type="franka_robot_controller_pi.controllers.example.JointPositionExampleController"
+         base_class_type="controller_interface::ControllerBase">
+    <description>The paper's §19 example: a slow cosine motion about the start pose (position interface).</description>
+  </class>
+  <class name="franka_robot_controllers/JointPositionConstantVelocityController"
+         type="franka_robot_controller_pi.controllers.constant_velocity.JointPositionConstantVelocityController"
+         base_class_type="controller_interface::ControllerBase">
+    <description>§11-12: steps the command by v*period toward each joint goal (position interface).</description>
+  </class>
+  <class name="franka_robot_controllers/JointPositionController"
+         type="franka_robot_controller_pi.controllers.trapezoid.JointPositionController"
+         base_class_type="controller_interface::ControllerBase">
+    <description>§25-26, corrected: trapezoid velocity profile to each joint goal (position interface).</description>
+  </class>
+  <class name="franka_robot_controllers/JointVelocityController"
+         type="franka_robot_controller_pi.controllers.velocity.JointVelocityController"
+         base_class_type="controller_interface::ControllerBase">
+    <description>§32, corrected: a velocity for a duration per joint, ramped, braked before limits (velocity interface).</description>
+  </class>
+  <class name="franka_robot_controllers/JointPositionJerkLimitedController"
+         type="franka_robot_controller_pi.controllers.jerk_limited.JointPositionJerkLimitedController"
+         base_class_type="controller_interface::ControllerBase">
+    <description>Time-optimal jerk-limited synchronised motion with Ruckig (position interface).</description>
+  </class>
+  <class name="franka_robot_controllers/FrankaStateController"
+         type="franka_robot_controller_pi.controllers.state.FrankaStateController"
+         base_class_type="controller_interface::ControllerBase">
+    <description>Publishes joint_states and franka_states at publish_rate, as franka_state_controller.</description>
+  </class>
+</library>

@@ -1,0 +1,3 @@
+# as controller_manager_msgs/HardwareInterfaceResources
+string hardware_interface
+string[] resources

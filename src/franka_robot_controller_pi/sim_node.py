@@ -1,0 +1,223 @@
+"""The ``franka_control`` node: simulated Panda + controller manager in one 1 kHz loop.
+
+Each cycle: ``hw.read`` -> ``cm.update`` -> ``hw.write`` -> ``hw.step``.  Serves
+ros_control's controller_manager services under ``/controller_manager`` and the
+ErrorRecovery action at ``/franka_control/error_recovery``; in simulated time it
+publishes ``/clock``.  Parameters (private, set by launch/franka_sim.launch):
+
+* ``~gui`` (false): PyBullet GUI window instead of DIRECT.
+* ``~sim_time`` (false): run on simulated time and publish /clock (use_sim_time must be set).
+* ``~speed`` (1.0): simulated-time pace, x real time; 0 = as fast as possible.
+* ``~rate_limiting`` (true), ``~cutoff_frequency`` (100): libfranka's command processing.
+* ``~sim_config``: path of franka_sim.yaml (gains, packet-loss injection).
+* ``~robot_ip``, ``~load_gripper``: accepted for compatibility with franka_control, unused.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import sys
+import threading
+import time as _time
+from dataclasses import dataclass
+
+from .clocks import RealTimeClock, SimTimeClock
+
+log = logging.getLogger("franka_robot_controller_pi.franka_control")
+
+DT = 1e-3
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    gui: bool = False
+    sim_time: bool = False
+    speed: float = 1.0
+    rate_limiting: bool = True
+    cutoff_frequency: float = 100.0
+    sim_config: str = ""
+    robot_ip: str = ""
+    load_gripper: bool = False
+
+    @staticmethod
+    def from_params(get) -> "NodeConfig":
+        """Build from a ``get(name, default)`` function (rospy.get_param on ~names); validated."""
+        def as_bool(name, default):
+            value = get(name, default)
+            if isinstance(value, bool):
+                return value
+            if isinstance(value, str) and value.lower() in ("true", "false"):
+                return value.lower() == "true"
+            raise ValueError(f"parameter ~{name} must be true or false, got {value!r}")
+
+        def as_float(name, default, lo, hi=math.inf):
+            value = get(name, default)
+            try:
+                f = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f"parameter ~{name} must be a number, got {value!r}") from None
+            if not (math.isfinite(f) and lo <= f <= hi):
+                raise ValueError(f"parameter ~{name} must be in [{lo}, {hi}], got {value!r}")
+            return f
+
+        return NodeConfig(
+            gui=as_bool("gui", False),
+            sim_time=as_bool("sim_time", False),
+            speed=as_float("speed", 1.0, 0.0, 1000.0),
+            rate_limiting=as_bool("rate_limiting", True),
+            cutoff_frequency=as_float("cutoff_frequency", 100.0, 1e-3),
+            sim_config=str(get("sim_config", "") or ""),
+            robot_ip=str(get("robot_ip", "") or ""),
+            load_gripper=as_bool("load_gripper", False),
+        )
+
+
+class FrankaControlLoop:
+    """The control loop without ROS: hardware, controller manager, reflex handling and
+    error recovery.  The node and the benchmarks both drive it."""
+
+    def __init__(self, hw, cm):
+        self.hw = hw
+        self.cm = cm
+        self.time = 0.0
+        self._recover = threading.Event()
+        self._recovered = threading.Event()
+        self.stopped_by_reflex: list = []
+        self.reflex_count = 0
+        hw.on_reflex = self._on_reflex
+
+    def _on_reflex(self, violations) -> None:
+        # Called by hw.write inside the loop: stop every running controller (franka_control does
+        # the same when libfranka throws), remember them for error recovery.
+        self.reflex_count += 1
+        stopped = self.cm.stop_all(self.time)
+        if stopped:
+            self.stopped_by_reflex = list(stopped)
+
+    def cycle(self, time: float, period: float) -> None:
+        self.time = time
+        if self._recover.is_set():
+            self._recover.clear()
+            self.hw.clear_errors()
+            self._recovered.set()
+        self.hw.read(time, period)
+        self.cm.update(time, period)
+        self.hw.write(time, period)
+        self.hw.step()
+
+    def request_recovery(self, timeout: float = 5.0) -> bool:
+        """From another thread: clear the errors between two cycles; False if the loop did not run."""
+        self._recovered.clear()
+        self._recover.set()
+        return self._recovered.wait(timeout)
+
+
+class ErrorRecoveryServer:
+    """``/franka_control/error_recovery``: franka_control's ErrorRecovery action."""
+
+    def __init__(self, loop: FrankaControlLoop, ns: str = "/franka_control/error_recovery", timeout: float = 5.0):
+        import actionlib
+
+        from .msg import ErrorRecoveryAction
+
+        self._loop = loop
+        self._timeout = timeout
+        self._server = actionlib.SimpleActionServer(ns, ErrorRecoveryAction, execute_cb=self._execute, auto_start=False)
+        self._server.start()
+
+    def _execute(self, goal) -> None:
+        from .msg import ErrorRecoveryResult
+
+        result = ErrorRecoveryResult()
+        loop = self._loop
+        if not loop.hw.has_errors():
+            # franka_ros#316: recovering with no error is not an error; succeed at once.
+            log.info("error_recovery: no error to recover from")
+            self._server.set_succeeded(result, "no error")
+            return
+        if not loop.request_recovery(self._timeout):
+            self._server.set_aborted(result, "control loop did not run; errors not cleared")
+            log.error("error_recovery: control loop did not run within %.1f s", self._timeout)
+            return
+        restart = [n for n in loop.stopped_by_reflex if n in loop.cm.loaded_names()]
+        loop.stopped_by_reflex = []
+        if restart:
+            ok, why = loop.cm.switch(start=restart, stop=[], strictness=2, start_asap=False, timeout=self._timeout)
+            if not ok:
+                log.error("error_recovery: errors cleared but restarting %s failed: %s", ", ".join(restart), why)
+                self._server.set_aborted(result, f"restart failed: {why}")
+                return
+        log.info("error_recovery: errors cleared%s", f"; restarted {', '.join(restart)}" if restart else "")
+        self._server.set_succeeded(result, "recovered")
+
+
+def main(argv=None) -> int:
+    import rospy
+    from rosgraph_msgs.msg import Clock
+
+    from .controller_manager import ControllerManager
+    from .description import robot_description
+    from .franka_sim_hw import FrankaSimHW, load_sim_config
+    from .node_handle import RosNodeHandle
+    from .plugins import PluginRegistry
+    from .ros_logging import bridge_to_rosout
+    from .cm_ros import ControllerManagerServices
+
+    rospy.init_node("franka_control", argv=argv, disable_signals=False)
+    bridge_to_rosout()
+    try:
+        cfg = NodeConfig.from_params(lambda n, d: rospy.get_param("~" + n, d))
+    except ValueError as exc:
+        rospy.logfatal(f"franka_control: {exc}")
+        return 2
+    if cfg.robot_ip:
+        rospy.loginfo(f"franka_control: robot_ip {cfg.robot_ip!r} is unused: this is the simulated robot")
+    if cfg.load_gripper:
+        rospy.loginfo("franka_control: load_gripper is unused: the simulated gripper is fixed open")
+    if cfg.sim_time and not rospy.get_param("/use_sim_time", False):
+        rospy.logwarn("franka_control: sim_time is set but /use_sim_time is not; other nodes will use wall time")
+
+    try:
+        sim_cfg = load_sim_config(cfg.sim_config or None, overrides={
+            "rate_limiting": cfg.rate_limiting, "cutoff_frequency": cfg.cutoff_frequency})
+        hw = FrankaSimHW(sim_cfg, gui=cfg.gui)
+    except (OSError, ValueError) as exc:
+        rospy.logfatal(f"franka_control: {exc}")
+        return 2
+    if not rospy.has_param("/robot_description"):
+        rospy.set_param("/robot_description", robot_description())
+
+    root_nh = RosNodeHandle("/")
+    cm = ControllerManager(hw, root_nh, PluginRegistry())
+    loop = FrankaControlLoop(hw, cm)
+    services = ControllerManagerServices(cm, "/controller_manager")
+    ErrorRecoveryServer(loop)
+
+    clock_pub = rospy.Publisher("/clock", Clock, queue_size=1) if cfg.sim_time else None
+    clock = SimTimeClock(DT, cfg.speed) if cfg.sim_time else RealTimeClock(DT)
+    mode = f"simulated time at {cfg.speed:g}x" if cfg.sim_time else "real time"
+    rospy.loginfo(f"franka_control: simulated Panda running at 1 kHz in {mode}")
+
+    clock_msg = Clock()
+    last_clock_wall = 0.0
+    try:
+        while not rospy.is_shutdown():
+            t, period = clock.next()
+            loop.cycle(t, period)
+            if clock_pub is not None:
+                now = _time.perf_counter()
+                # /clock at every cycle, but at most 1 kHz of wall time when running fast.
+                if now - last_clock_wall >= 1e-3 or cfg.speed and cfg.speed <= 1.0:
+                    last_clock_wall = now
+                    clock_msg.clock = rospy.Time.from_sec(t)
+                    clock_pub.publish(clock_msg)
+    finally:
+        services.shutdown()
+        cm.shutdown(loop.time)
+        hw.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
