@@ -1,0 +1,386 @@
+"""Forward kinematics against PyBullet, Jacobians against finite differences, IK round trips.
+
+PyBullet runs in DIRECT mode (no GUI, no ROS).  Configurations are drawn uniformly within the
+FCI limits with fixed numpy seeds, so every run sees the same poses.
+"""
+
+import math
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from franka_robot_controller_pi import kinematics as K
+from franka_robot_controller_pi.limits import FCI_LIMITS, START_POSE
+
+LO, HI = FCI_LIMITS.q_min, FCI_LIMITS.q_max
+
+
+def random_configs(n, seed, lo=LO, hi=HI):
+    rng = np.random.default_rng(seed)
+    return [rng.uniform(lo, hi) for _ in range(n)]
+
+
+def exp_so3(v):
+    v = np.asarray(v, dtype=float)
+    th = np.linalg.norm(v)
+    if th < 1e-15:
+        return np.eye(3)
+    a = v / th
+    S = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + math.sin(th) * S + (1 - math.cos(th)) * S @ S
+
+
+def pose_errors(T, Tref):
+    return np.linalg.norm(T[:3, 3] - Tref[:3, 3]), K.rotation_angle(T[:3, :3] @ Tref[:3, :3].T)
+
+
+# --------------------------------------------------------------------------- FK vs PyBullet
+
+
+@pytest.fixture(scope="module")
+def bullet():
+    pybullet = pytest.importorskip("pybullet")
+    pybullet_data = pytest.importorskip("pybullet_data")
+    from pybullet_utils.bullet_client import BulletClient
+
+    bc = BulletClient(connection_mode=pybullet.DIRECT)
+    bc.setAdditionalSearchPath(pybullet_data.getDataPath())
+    robot = bc.loadURDF("franka_panda/panda.urdf", useFixedBase=True)
+    links = {bc.getJointInfo(robot, j)[12].decode(): j for j in range(bc.getNumJoints(robot))}
+    yield bc, robot, links
+    bc.disconnect()
+
+
+def test_fk_matches_pybullet_links(bullet):
+    bc, robot, links = bullet
+    compared = [name for name in K.FRAMES if name in links]
+    # every URDF frame we model, including the flange, hand and pybullet's grasp target
+    assert set(compared) == {f"panda_link{i}" for i in range(1, 9)} | {"panda_hand", "panda_grasptarget"}
+    # getBasePositionAndOrientation gives the base's inertial frame: take its local offset off
+    base_p, base_q = bc.getBasePositionAndOrientation(robot)
+    inertial_p, inertial_q = bc.getDynamicsInfo(robot, -1)[3:5]
+    link0_p, link0_q = bc.multiplyTransforms(base_p, base_q, *bc.invertTransform(inertial_p, inertial_q))
+    assert np.allclose(link0_p, 0.0, atol=1e-12) and np.allclose(link0_q, (0, 0, 0, 1), atol=1e-12)
+    max_p = max_r = 0.0
+    for q in random_configs(200, seed=1):
+        for i in range(7):
+            bc.resetJointState(robot, i, q[i])
+        poses = K.PANDA.poses(q)
+        assert np.array_equal(poses["panda_link0"], np.eye(4))
+        for name in compared:
+            state = bc.getLinkState(robot, links[name], computeForwardKinematics=True)
+            # index 4, 5: the link's URDF frame (0, 1 would be the inertial frame)
+            T_pb = K.transform(np.array(bc.getMatrixFromQuaternion(state[5])).reshape(3, 3), state[4])
+            ep, er = pose_errors(poses[name], T_pb)
+            max_p, max_r = max(max_p, ep), max(max_r, er)
+    assert max_p <= 1e-6, max_p
+    assert max_r <= 1e-6, max_r
+
+
+def test_fk_known_values_at_zero():
+    P = K.PANDA.poses(np.zeros(7))
+    # zero configuration: arm straight up, flange pointing down, 0.088 m forward
+    assert np.allclose(P["panda_link8"][:3, 3], [0.088, 0.0, 0.333 + 0.316 + 0.384 - 0.107], atol=1e-12)
+    assert np.allclose(P["panda_link8"][:3, :3], np.diag([1.0, -1.0, -1.0]), atol=1e-12)
+    assert np.allclose(P["panda_hand"][:3, 3], P["panda_link8"][:3, 3], atol=1e-12)
+    assert np.allclose(P["panda_hand"][:3, :3], P["panda_link8"][:3, :3] @ K.rot_z(-math.pi / 4), atol=1e-12)
+    assert np.allclose(P["panda_EE"][:3, 3], [0.088, 0.0, 0.926 - 0.1034], atol=1e-12)
+    assert np.allclose(P["panda_hand_tcp"], P["panda_EE"], atol=1e-12)
+    assert np.allclose(P["panda_grasptarget"][:3, 3], [0.088, 0.0, 0.926 - 0.105], atol=1e-12)
+
+
+def test_start_pose_ee():
+    T = K.pose("panda_EE", START_POSE)
+    # the familiar Panda "ready" pose: about 0.307 m in front of the base, 0.487 m high, pointing down
+    assert np.allclose(T[:3, 3], [0.3069, 0.0, 0.4869], atol=1e-3)
+    assert np.allclose(T[:3, 2], [0.0, 0.0, -1.0], atol=1e-9)
+
+
+def test_frame_names_and_aliases():
+    q = START_POSE
+    for i in range(1, 8):
+        assert np.array_equal(K.pose(f"joint{i}", q), K.pose(f"panda_link{i}", q))
+    assert np.array_equal(K.pose("flange", q), K.pose("panda_link8", q))
+    assert np.array_equal(K.pose("end_effector", q), K.pose("panda_EE", q))
+    with pytest.raises(ValueError, match="frame"):
+        K.pose("panda_link9", q)
+    with pytest.raises(ValueError, match="q"):
+        K.pose("panda_hand", [0.0] * 6)
+    with pytest.raises(ValueError, match="NaN"):
+        K.pose("panda_hand", [math.nan] * 7)
+
+
+def test_custom_f_t_ee():
+    f_t_ee = K.transform(K.rot_z(0.3), (0.01, 0.02, 0.2))
+    kin = K.PandaKinematics(f_t_ee=f_t_ee)
+    q = START_POSE
+    assert np.allclose(kin.pose("panda_EE", q), kin.pose("panda_link8", q) @ f_t_ee, atol=1e-12)
+    assert np.allclose(kin.pose("panda_hand_tcp", q), K.pose("panda_hand_tcp", q))
+    with pytest.raises(ValueError):
+        K.PandaKinematics(f_t_ee=np.eye(3))
+
+
+# --------------------------------------------------------------------------- Jacobians
+
+JAC_FRAMES = ["panda_link3", "panda_link5", "panda_link7", "panda_link8", "panda_hand", "panda_EE"]
+
+
+@pytest.mark.parametrize("frame", JAC_FRAMES)
+def test_zero_jacobian_matches_finite_differences(frame):
+    h = 1e-6
+    for q in random_configs(30, seed=2):
+        J = K.zero_jacobian(frame, q)
+        J_fd = np.empty((6, 7))
+        for i in range(7):
+            dq = np.zeros(7)
+            dq[i] = h
+            Tp, Tm = K.pose(frame, q + dq), K.pose(frame, q - dq)
+            J_fd[:3, i] = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
+            J_fd[3:, i] = K.rotation_log(Tp[:3, :3] @ Tm[:3, :3].T) / (2 * h)  # base-frame omega
+        assert np.allclose(J, J_fd, atol=1e-7), np.abs(J - J_fd).max()
+
+
+def test_jacobian_columns_of_distal_joints_are_zero():
+    J = K.zero_jacobian("panda_link4", START_POSE)
+    assert np.all(J[:, 4:] == 0.0)
+    assert np.all(K.zero_jacobian("panda_link0", START_POSE) == 0.0)
+
+
+@pytest.mark.parametrize("frame", ["panda_link8", "panda_hand", "panda_EE"])
+def test_body_jacobian_matches_finite_differences(frame):
+    h = 1e-6
+    for q in random_configs(20, seed=3):
+        T = K.pose(frame, q)
+        Jb = K.body_jacobian(frame, q)
+        Jb_fd = np.empty((6, 7))
+        for i in range(7):
+            dq = np.zeros(7)
+            dq[i] = h
+            Tp, Tm = K.pose(frame, q + dq), K.pose(frame, q - dq)
+            Jb_fd[:3, i] = T[:3, :3].T @ (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
+            Jb_fd[3:, i] = K.rotation_log(Tm[:3, :3].T @ Tp[:3, :3]) / (2 * h)  # body omega
+        assert np.allclose(Jb, Jb_fd, atol=1e-7)
+        T2, J0 = K.PANDA.pose_and_jacobian(frame, q)
+        assert np.allclose(T2, T) and np.allclose(J0, K.zero_jacobian(frame, q))
+
+
+def test_model_handle_protocol():
+    # PandaKinematics provides the kinematic part of hardware_interface.RobotModel
+    from franka_robot_controller_pi.hardware_interface import RobotModel
+
+    for method in ("pose", "zero_jacobian", "body_jacobian"):
+        assert callable(getattr(K.PANDA, method)) and hasattr(RobotModel, method)
+    assert np.allclose(
+        RobotModel.body_jacobian(K.PANDA, "panda_EE", START_POSE), K.body_jacobian("panda_EE", START_POSE)
+    )
+
+
+# --------------------------------------------------------------------------- rotations
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    axis=st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(lambda a: np.linalg.norm(a) > 1e-3),
+    angle=st.one_of(
+        st.floats(0.0, math.pi),
+        st.sampled_from([0.0, 1e-12, 1e-7, 1e-5, math.pi - 1e-3, math.pi - 1e-6, math.pi]),
+    ),
+)
+def test_rotation_log_inverts_exp(axis, angle):
+    a = np.array(axis) / np.linalg.norm(axis)
+    v = K.rotation_log(exp_so3(angle * a))
+    if angle > math.pi - 1e-5:  # the sign of the axis is ambiguous at pi
+        assert min(np.linalg.norm(v - angle * a), np.linalg.norm(v + angle * a)) < 1e-6
+    else:
+        assert np.linalg.norm(v - angle * a) < 1e-9
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 4).filter(lambda x: np.linalg.norm(x) > 1e-2))
+def test_quaternion_round_trip(quat):
+    quat = np.array(quat) / np.linalg.norm(quat)
+    R = K.quaternion_to_matrix(*quat)
+    assert np.allclose(R.T @ R, np.eye(3), atol=1e-12) and np.linalg.det(R) > 0
+    q2 = K.matrix_to_quaternion(R)
+    assert np.allclose(q2, quat if quat[3] >= 0 else -quat, atol=1e-9) or abs(quat[3]) < 1e-9
+
+
+# --------------------------------------------------------------------------- IK
+
+
+def _check_solution(r, target, frame="panda_hand", lo=LO, hi=HI):
+    if not r.success:
+        return False
+    ep, er = pose_errors(K.pose(frame, r.q), target)
+    assert abs(ep - r.position_error) < 1e-9 and abs(er - r.orientation_error) < 1e-9
+    assert np.all(r.q >= lo) and np.all(r.q <= hi)
+    return ep <= 1e-4 and er <= math.radians(0.1)
+
+
+def test_ik_round_trip_from_perturbed_seed():
+    """1000 random configurations; seed = truth + uniform noise of +-0.2 rad per joint, clipped."""
+    rng = np.random.default_rng(4)
+    ok, times = 0, []
+    for q in random_configs(1000, seed=5):
+        target = K.pose("panda_hand", q)
+        seed = np.clip(q + rng.uniform(-0.2, 0.2, 7), LO, HI)
+        t = time.perf_counter()
+        r = K.solve_ik(target, seed, timeout=None)
+        times.append(time.perf_counter() - t)
+        ok += _check_solution(r, target)
+    assert ok >= 995, ok
+    assert np.median(times) <= 2e-3, np.median(times)
+
+
+def test_ik_round_trip_from_start_pose():
+    """1000 random configurations; seed = the start pose (0,-45,0,-135,0,90,45 deg): needs restarts."""
+    ok = 0
+    for q in random_configs(1000, seed=6):
+        target = K.pose("panda_hand", q)
+        r = K.solve_ik(target, START_POSE, timeout=None)
+        ok += _check_solution(r, target)
+    assert ok >= 995, ok
+
+
+@pytest.mark.parametrize("frame", ["panda_link8", "panda_EE", "panda_hand_tcp", "panda_grasptarget"])
+def test_ik_other_frames(frame):
+    rng = np.random.default_rng(7)
+    ok = 0
+    for q in random_configs(100, seed=8):
+        target = K.pose(frame, q)
+        r = K.solve_ik(target, np.clip(q + rng.uniform(-0.3, 0.3, 7), LO, HI), frame=frame, timeout=None)
+        ok += _check_solution(r, target, frame)
+    assert ok >= 99
+
+
+def test_ik_respects_margin():
+    margin = 0.1
+    lo, hi = LO + margin, HI - margin
+    ok = 0
+    for q in random_configs(200, seed=9, lo=lo, hi=hi):
+        target = K.pose("panda_hand", q)
+        r = K.solve_ik(target, START_POSE, timeout=None, avoid_limits_margin=margin)
+        ok += _check_solution(r, target, lo=lo, hi=hi)
+    assert ok >= 199
+
+
+def test_ik_seed_outside_limits_is_clamped():
+    q = START_POSE.copy()
+    target = K.pose("panda_hand", q)
+    seed = q.copy()
+    seed[3] = 0.3  # joint 4 above its -0.0698 limit
+    r = K.solve_ik(target, seed, timeout=None)
+    assert _check_solution(r, target)
+
+
+def test_ik_target_at_seed_returns_seed():
+    r = K.solve_ik(K.pose("panda_hand", START_POSE), START_POSE, timeout=None)
+    assert r.success and r.code == K.IKCode.SUCCESS and r.iterations == 0
+    assert np.array_equal(r.q, START_POSE)
+
+
+def test_ik_is_deterministic_given_random_seed():
+    # a seed far from the solution so that random restarts are needed
+    for q in random_configs(30, seed=10):
+        target = K.pose("panda_hand", q)
+        a = K.solve_ik(target, START_POSE, timeout=None, random_seed=3)
+        b = K.solve_ik(target, START_POSE, timeout=None, random_seed=3)
+        assert a.code == b.code and a.attempts == b.attempts and np.array_equal(a.q, b.q)
+
+
+def test_ik_returns_the_solution_nearest_the_seed():
+    # targets far from uniformly drawn seeds; keep the cases where the descent from the seed fails
+    checked = 0
+    seeds = random_configs(40, seed=12)
+    for q, seed in zip(random_configs(40, seed=13), seeds):
+        target = K.pose("panda_hand", q)
+        r = K.solve_ik(target, seed, timeout=None, max_solutions=4)
+        assert r.success
+        if r.attempts == 1:
+            assert len(r.solutions) == 1  # reached from the seed: returned at once
+            continue
+        checked += 1
+        assert len(r.solutions) == 4
+        dists = [np.linalg.norm(s - seed) for s in r.solutions]
+        assert np.linalg.norm(r.q - seed) == pytest.approx(min(dists))
+    assert checked >= 3
+
+
+def test_ik_unreachable_is_no_solution():
+    target = np.eye(4)
+    target[:3, 3] = (2.0, 0.0, 0.5)
+    t = time.perf_counter()
+    r = K.solve_ik(target, START_POSE, timeout=1.0)
+    assert time.perf_counter() - t < 0.1  # decided by the reach check, not by the budget
+    assert not r.success and r.code == K.IKCode.NO_SOLUTION and "reach" in r.message
+
+
+def test_ik_restarts_exhausted_is_no_solution():
+    # within the reach bound but not reachable inside the joint limits (inside the robot's base)
+    target = np.eye(4)
+    target[:3, 3] = (0.0, 0.0, 0.25)
+    r = K.solve_ik(target, START_POSE, timeout=None, max_restarts=5)
+    assert not r.success and r.code == K.IKCode.NO_SOLUTION
+    assert r.attempts == 6 and np.all(r.q >= LO) and np.all(r.q <= HI)
+
+
+def test_ik_zero_budget_times_out():
+    q = random_configs(1, seed=11)[0]
+    r = K.solve_ik(K.pose("panda_hand", q), START_POSE, timeout=0.0)
+    assert not r.success and r.code == K.IKCode.TIMED_OUT and r.iterations == 0
+
+
+def test_ik_budget_is_honoured():
+    target = np.eye(4)
+    target[:3, 3] = (0.0, 0.0, 0.25)  # never converges: runs until the budget
+    t = time.perf_counter()
+    r = K.solve_ik(target, START_POSE, timeout=0.02, max_restarts=10**6)
+    assert r.code == K.IKCode.TIMED_OUT
+    assert time.perf_counter() - t < 0.02 + 0.01
+
+
+def _bad(target=None, **kw):
+    args = dict(seed=START_POSE)
+    args.update(kw)
+    return K.solve_ik(K.pose("panda_hand", START_POSE) if target is None else target, **args)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(seed=[0.0] * 6), "seed"),
+        (dict(seed=[math.nan] * 7), "seed"),
+        (dict(timeout=-1.0), "timeout"),
+        (dict(timeout=math.nan), "timeout"),
+        (dict(avoid_limits_margin=-0.1), "avoid_limits_margin"),
+        (dict(avoid_limits_margin=2.0), "avoid_limits_margin"),
+        (dict(avoid_limits_margin=math.inf), "avoid_limits_margin"),
+        (dict(frame="panda_leftfinger"), "frame"),
+        (dict(position_tolerance=0.0), "position_tolerance"),
+    ],
+)
+def test_ik_invalid_arguments_raise(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        _bad(**kwargs)
+
+
+def test_ik_invalid_target_raises():
+    T = K.pose("panda_hand", START_POSE)
+    for bad in (math.nan, math.inf):
+        Tb = T.copy()
+        Tb[0, 3] = bad
+        with pytest.raises(ValueError, match="target"):
+            _bad(Tb)
+    Tb = T.copy()
+    Tb[:3, :3] *= 1.1
+    with pytest.raises(ValueError, match="target"):
+        _bad(Tb)
+    Tb = T.copy()
+    Tb[:3, 0] *= -1.0  # reflection
+    with pytest.raises(ValueError, match="target"):
+        _bad(Tb)
+    with pytest.raises(ValueError, match="target"):
+        _bad(np.eye(3))
