@@ -35,10 +35,14 @@ $(VENV)/.pip-stamp: requirements.txt $(WS)/.deps-stamp
 build: $(WS)/.build-stamp
 $(WS)/.build-stamp: $(VENV)/.pip-stamp CMakeLists.txt package.xml setup.py \
 		$(wildcard msg/*.msg srv/*.srv action/*.action scripts/*)
-	mkdir -p $(WS)/src
-	ln -sfn $(ROOT) $(WS)/src/$(PKG)
+	@# The package in the workspace is a real directory of links to the repository's top-level
+	@# entries (not one link to the repository, which contains the workspace: a loop for find -L).
+	if [ -L $(WS)/src/$(PKG) ]; then rm $(WS)/src/$(PKG); fi
+	mkdir -p $(WS)/src/$(PKG)
+	find $(WS)/src/$(PKG) -maxdepth 1 -type l -delete
+	for f in $(ROOT)/*; do ln -sfn "$$f" $(WS)/src/$(PKG)/; done
 	cd $(WS) && source $(VENV)/bin/activate && \
-	  catkin_make -DPYTHON_EXECUTABLE=$(PY) -DCATKIN_ENABLE_TESTING=ON \
+	  catkin_make --force-cmake -DPYTHON_EXECUTABLE=$(PY) -DCATKIN_ENABLE_TESTING=ON \
 	    -DCMAKE_BUILD_TYPE=Release > $(WS)/build.log 2>&1 \
 	  || { tail -40 $(WS)/build.log; echo "catkin_make failed; full log: $(WS)/build.log"; exit 1; }
 	touch $@

@@ -11,10 +11,15 @@ if [ ! -f "$_frcpi_root/.ws/devel/setup.bash" ] || [ ! -x "$_frcpi_root/.venv/bi
   echo "env.sh: the environment is not built yet; run 'make setup' in $_frcpi_root" >&2
   if [ "$_frcpi_sourced" = 1 ]; then return 1; else exit 1; fi
 fi
+# catkin's setup.bash reads the positional parameters as its own options: source it with none.
+_frcpi_args=("$@")
+set --
 # shellcheck disable=SC1091
 source "$_frcpi_root/.venv/bin/activate"
 # shellcheck disable=SC1091
 source "$_frcpi_root/.ws/devel/setup.bash"
+set -- "${_frcpi_args[@]}"
+unset _frcpi_args
 export FRANKA_PI_ROOT="$_frcpi_root"
 if [ "$_frcpi_sourced" = 0 ]; then
   if [ $# -eq 0 ]; then

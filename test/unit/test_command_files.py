@@ -1,0 +1,334 @@
+"""Command file parsers (config/commands.txt, config/vel_commands.txt); no roscore."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import types
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from franka_robot_controller_pi import command_files as cf
+from franka_robot_controller_pi.command_files import (
+    CommandFileError,
+    find_package_file,
+    load_position_commands,
+    load_velocity_commands,
+    parse_position_commands,
+    parse_velocity_commands,
+)
+from franka_robot_controller_pi.limits import FCI_LIMITS, START_POSE_DEG
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+COMMANDS = os.path.join(ROOT, "config", "commands.txt")
+VEL_COMMANDS = os.path.join(ROOT, "config", "vel_commands.txt")
+
+
+# ---------------------------------------------------------------------------------------
+# Bad files: each is refused whole with file:line: reason
+
+BAD_POSITION_FILES = [
+    ("7,10,5\n", 1, "unknown joint id 7; valid ids are 0..6"),
+    ("-1,10,5\n", 1, "unknown joint id -1"),
+    ("0,10,5\n\n1.5,10,5\n", 3, "joint id '1.5' is not an integer"),
+    ("x,10,5\n", 1, "joint id 'x' is not a number"),
+    ("0,10\n", 1, "expected 3 comma-separated fields joint_id,position_deg,speed_deg_s, got 2"),
+    ("0,10,5,1\n", 1, "got 4"),
+    ("0,,5\n", 1, "position '' is not a number"),
+    ("0,ten,5\n", 1, "position 'ten' is not a number"),
+    ("0,1_0,5\n", 1, "position '1_0' is not a number"),
+    ("0,10,fast\n", 1, "speed 'fast' is not a number"),
+    ("0,nan,5\n", 1, "position 'nan' is not finite"),
+    ("0,10,inf\n", 1, "speed 'inf' is not finite"),
+    ("0,1e999,5\n", 1, "is not finite"),
+    ("# a\n0,170,5\n", 2, "position 170 deg for panda_joint1 is outside the FCI limits [-166.00, 166.00] deg"),
+    ("3,-2,5\n", 1, "position -2 deg for panda_joint4 is outside the FCI limits [-176.00, -4.00] deg"),
+    ("3,-177,5\n", 1, "[-176.00, -4.00] deg"),
+    ("5,-2,5\n", 1, "position -2 deg for panda_joint6 is outside the FCI limits [-1.00, 215.00] deg"),
+    ("1,102,5\n", 1, "[-101.00, 101.00] deg"),
+    ("0,10,0\n", 1, "speed 0 deg/s for panda_joint1 is outside (0, 124.61] deg/s"),
+    ("0,10,-5\n", 1, "speed -5 deg/s for panda_joint1 is outside (0, 124.61] deg/s"),
+    ("0,10,125\n", 1, "speed 125 deg/s for panda_joint1 is outside (0, 124.61] deg/s"),
+    ("6,10,150\n", 1, "speed 150 deg/s for panda_joint7 is outside (0, 149.54] deg/s"),
+    ("0,10,5\n1,-50,5\n0,20,5\n", 3, "joint id 0 (panda_joint1) appears twice in one block (first on line 1)"),
+    ("", 1, "no commands"),
+    ("\n\n   \n", 1, "no commands"),
+    ("# only\n# comments\n", 1, "no commands"),
+]
+
+BAD_VELOCITY_FILES = [
+    ("9,10,1\n", 1, "unknown joint id 9"),
+    ("0,10\n", 1, "expected 3 comma-separated fields joint_id,velocity_deg_s,duration_s, got 2"),
+    ("0,abc,1\n", 1, "velocity 'abc' is not a number"),
+    ("0,10,NaN\n", 1, "duration 'NaN' is not finite"),
+    ("0,-Infinity,1\n", 1, "velocity '-Infinity' is not finite"),
+    ("0,125,1\n", 1, "velocity 125 deg/s for panda_joint1 is outside [-124.61, 124.61] deg/s"),
+    ("4,-150,1\n", 1, "velocity -150 deg/s for panda_joint5 is outside [-149.54, 149.54] deg/s"),
+    ("0,10,0\n", 1, "duration 0 s for panda_joint1 is outside (0, 60] s"),
+    ("0,10,-1\n", 1, "duration -1 s for panda_joint1 is outside (0, 60] s"),
+    ("0,1,61\n", 1, "duration 61 s for panda_joint1 is outside (0, 60] s"),
+    ("0,100,4\n", 1, "moves panda_joint1 400.0 deg, more than its whole range of 332.0 deg"),
+    ("# b\n0,10,1\n0,-10,1\n", 3, "appears twice in one block (first on line 2)"),
+    ("#\n#\n", 1, "no commands"),
+]
+
+
+@pytest.mark.parametrize("text,line,reason", BAD_POSITION_FILES)
+def test_bad_position_file_names_file_line_and_reason(text, line, reason):
+    with pytest.raises(CommandFileError) as info:
+        parse_position_commands(text, "cmds.txt")
+    assert str(info.value).startswith(f"cmds.txt:{line}: ")
+    assert reason in info.value.reason
+    assert info.value.filename == "cmds.txt" and info.value.line == line
+
+
+@pytest.mark.parametrize("text,line,reason", BAD_VELOCITY_FILES)
+def test_bad_velocity_file_names_file_line_and_reason(text, line, reason):
+    with pytest.raises(CommandFileError) as info:
+        parse_velocity_commands(text, "vel.txt")
+    assert str(info.value).startswith(f"vel.txt:{line}: ")
+    assert reason in info.value.reason
+
+
+def test_an_error_late_in_a_file_refuses_the_whole_file(tmp_path):
+    path = tmp_path / "commands.txt"
+    path.write_text("0,15,10\n#\n0,0,10\n#\n2,999,10\n")
+    with pytest.raises(CommandFileError, match=r"commands.txt:5: position 999 deg for panda_joint3"):
+        load_position_commands(path)
+
+
+def test_limits_are_inclusive_at_the_displayed_range():
+    f = parse_position_commands("0,166,124.61\n3,-4,1\n5,-1,1\n#\n0,-166,0.01\n3,-176,1\n5,215,1\n")
+    assert [len(b.commands) for b in f.blocks] == [3, 3]
+    with pytest.raises(CommandFileError):
+        parse_position_commands("0,166.01,1\n")
+
+
+# ---------------------------------------------------------------------------------------
+# Blocks, comments, whitespace
+
+
+def test_hash_lines_separate_blocks_and_label_the_next_one():
+    text = (
+        "# header comment\n"
+        "# block A\n"
+        " 0 , 15 , 10 \r\n"
+        "1,-50,5   # trailing comment, not a separator\n"
+        "\n"
+        "2,10,5\n"
+        "   # block B\n"
+        "#\n"
+        "0,0,10\n"
+        "#\n"
+        "#\n"
+    )
+    f = parse_position_commands(text, "x")
+    assert f.kind == "position" and f.path == "x"
+    assert len(f.blocks) == 2
+    first, second = f.blocks
+    assert first.label == "block A" and second.label == "block B"
+    assert first.joints == (0, 1, 2) and first.line == 3
+    assert [c.line for c in first.commands] == [3, 4, 6]
+    assert first.commands[0] == cf.PositionCommand(joint=0, position_deg=15.0, speed_deg_s=10.0, line=3)
+    assert first.commands[0].name == "panda_joint1"
+    assert second.commands[0].position_deg == 0.0 and second.line == 9
+
+
+def test_a_blank_line_does_not_separate_so_a_repeat_across_it_is_refused():
+    with pytest.raises(CommandFileError, match="appears twice"):
+        parse_position_commands("0,10,5\n\n0,20,5\n")
+
+
+def test_parsed_results_are_frozen():
+    f = parse_velocity_commands("0,10,1\n")
+    with pytest.raises(AttributeError):
+        f.blocks[0].commands[0].velocity_deg_s = 99.0
+    with pytest.raises(AttributeError):
+        f.blocks = ()
+
+
+def test_numbers_in_exponent_and_signed_forms():
+    f = parse_velocity_commands("+0,-1.5e1,.5\n6,1.,2\n")
+    a, b = f.blocks[0].commands
+    assert (a.joint, a.velocity_deg_s, a.duration_s) == (0, -15.0, 0.5)
+    assert (b.joint, b.velocity_deg_s, b.duration_s) == (6, 1.0, 2.0)
+
+
+# ---------------------------------------------------------------------------------------
+# Reading files
+
+
+def test_unreadable_file_is_line_0(tmp_path):
+    missing = tmp_path / "nope.txt"
+    with pytest.raises(CommandFileError, match=r"nope.txt:0: cannot read file"):
+        load_position_commands(missing)
+    with pytest.raises(CommandFileError, match=r":0: cannot read file"):
+        load_velocity_commands(tmp_path)  # a directory
+
+
+def test_non_utf8_names_its_line(tmp_path):
+    path = tmp_path / "c.txt"
+    path.write_bytes(b"0,10,5\n#\n1,-50,\xff5\n")
+    with pytest.raises(CommandFileError, match=r"c.txt:3: not UTF-8 text"):
+        load_position_commands(path)
+
+
+def test_bom_and_crlf_are_accepted(tmp_path):
+    path = tmp_path / "c.txt"
+    path.write_bytes(b"\xef\xbb\xbf0,10,5\r\n# b\r\n1,-50,5\r\n")
+    assert len(load_position_commands(path).blocks) == 2
+
+
+def test_huge_file_is_refused_unread(tmp_path):
+    path = tmp_path / "big.txt"
+    path.write_bytes(b"#" * (cf.MAX_FILE_BYTES + 10))
+    with pytest.raises(CommandFileError, match="larger than"):
+        load_position_commands(path)
+
+
+# ---------------------------------------------------------------------------------------
+# The shipped files
+
+
+def test_shipped_commands_file_parses():
+    f = load_position_commands(COMMANDS)
+    assert len(f.blocks) >= 3
+    assert f.blocks[0].commands[0] == cf.PositionCommand(0, 15.0, 10.0, f.blocks[0].line)
+    last = f.blocks[-1]
+    assert last.joints == tuple(range(7))
+    assert tuple(c.position_deg for c in last.commands) == START_POSE_DEG
+    assert any(len(b.commands) > 1 for b in f.blocks)
+    assert all(b.label for b in f.blocks)
+
+
+def _ramp_deg(joint: int, v_deg: float, divider: float = 15.0) -> float:
+    """Independent oracle: |v| * t_ramp with t_ramp = |v| / a, a = ddq_max / divider."""
+    a_deg = math.degrees(FCI_LIMITS.ddq_max[joint] / divider)
+    return v_deg * v_deg / a_deg
+
+
+def test_shipped_velocity_file_keeps_every_joint_inside_the_limits_from_the_start_pose():
+    f = load_velocity_commands(VEL_COMMANDS)
+    assert len(f.blocks) >= 3
+    lo = list(START_POSE_DEG)
+    hi = list(START_POSE_DEG)
+    for block in f.blocks:
+        for c in block.commands:
+            nominal = c.velocity_deg_s * c.duration_s
+            ramp = _ramp_deg(c.joint, c.velocity_deg_s)
+            lo[c.joint] += nominal - ramp
+            hi[c.joint] += nominal + ramp
+            q_lo = math.degrees(FCI_LIMITS.q_min[c.joint])
+            q_hi = math.degrees(FCI_LIMITS.q_max[c.joint])
+            assert q_lo < lo[c.joint] and hi[c.joint] < q_hi, (block.label, c)
+    # The file returns to the start pose (nominally).
+    net = [0.0] * 7
+    for block in f.blocks:
+        for c in block.commands:
+            net[c.joint] += c.velocity_deg_s * c.duration_s
+    assert net == pytest.approx([0.0] * 7, abs=1e-9)
+
+
+def test_shipped_velocity_file_passes_the_teleop_plan_check():
+    from franka_robot_controller_pi.teleop import check_velocity_plan
+
+    f = load_velocity_commands(VEL_COMMANDS)
+    ends = check_velocity_plan(START_POSE_DEG, f.blocks)
+    for (lo, hi), start in zip(ends, START_POSE_DEG):
+        assert lo <= start <= hi
+
+
+# ---------------------------------------------------------------------------------------
+# find_package_file
+
+
+def test_find_package_file_falls_back_to_the_source_tree(monkeypatch):
+    class Broken:
+        def get_path(self, name):
+            raise RuntimeError("not on ROS_PACKAGE_PATH")
+
+    monkeypatch.setitem(sys.modules, "rospkg", types.SimpleNamespace(RosPack=Broken))
+    assert os.path.samefile(find_package_file("config/commands.txt"), COMMANDS)
+    assert os.path.samefile(find_package_file("config/vel_commands.txt"), VEL_COMMANDS)
+
+
+def test_find_package_file_prefers_the_ros_package_path(monkeypatch, tmp_path):
+    (tmp_path / "config").mkdir()
+    (tmp_path / "config" / "commands.txt").write_text("0,1,1\n")
+
+    class Pack:
+        def get_path(self, name):
+            assert name == "franka_robot_controller_pi"
+            return str(tmp_path)
+
+    monkeypatch.setitem(sys.modules, "rospkg", types.SimpleNamespace(RosPack=Pack))
+    assert find_package_file("config/commands.txt") == str(tmp_path / "config" / "commands.txt")
+
+
+def test_find_package_file_missing_names_the_places_tried(monkeypatch, tmp_path):
+    class Pack:
+        def get_path(self, name):
+            return str(tmp_path)
+
+    monkeypatch.setitem(sys.modules, "rospkg", types.SimpleNamespace(RosPack=Pack))
+    with pytest.raises(FileNotFoundError) as info:
+        find_package_file("config/nothing.txt")
+    assert str(tmp_path) in str(info.value) and "config/nothing.txt" in str(info.value)
+
+
+def test_no_hard_coded_home_path():
+    for mod in ("command_files.py", "teleop.py"):
+        with open(os.path.join(ROOT, "src", "franka_robot_controller_pi", mod)) as fh:
+            assert "/home" not in fh.read()
+
+
+# ---------------------------------------------------------------------------------------
+# Property tests: anything typed into a file gives a result or a CommandFileError
+
+_TOKENS = st.sampled_from(
+    ["0", "3", "6", "7", "-1", "15", "-45", "10", "0.5", "1e3", "nan", "inf", "-inf", "", " ", "abc", "1.5", "+2"]
+)
+_LINE = st.one_of(
+    st.lists(_TOKENS, min_size=0, max_size=5).map(",".join),
+    st.sampled_from(["#", "# label", "", "   ", "0,15,10 # c"]),
+    st.text(max_size=30),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_LINE, max_size=12), st.booleans())
+def test_random_line_files_only_raise_command_file_error(lines, velocity):
+    text = "\n".join(lines)
+    parse = parse_velocity_commands if velocity else parse_position_commands
+    try:
+        result = parse(text, "f.txt")
+    except CommandFileError as exc:
+        assert str(exc).startswith("f.txt:")
+        return
+    assert result.blocks and all(b.commands for b in result.blocks)
+    for block in result.blocks:
+        assert len(set(block.joints)) == len(block.joints)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(max_size=200))
+def test_arbitrary_text_only_raises_command_file_error(text):
+    for parse in (parse_position_commands, parse_velocity_commands):
+        try:
+            parse(text, "t")
+        except CommandFileError:
+            pass
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.binary(max_size=200))
+def test_arbitrary_bytes_only_raise_command_file_error(tmp_path_factory, data):
+    path = tmp_path_factory.mktemp("b") / "f.txt"
+    path.write_bytes(data)
+    try:
+        load_position_commands(path)
+    except CommandFileError:
+        pass
