@@ -31,4 +31,14 @@
          base_class_type="controller_interface::ControllerBase">
     <description>Publishes joint_states and franka_states at publish_rate, as franka_state_controller.</description>
   </class>
+  <class name="franka_robot_controllers/JointGroupPositionController"
+         type="franka_robot_controller_pi.controllers.forward.JointGroupPositionController"
+         base_class_type="controller_interface::ControllerBase">
+    <description>Forwards a 7-vector (rad) from ~command to the position interface unchanged, as setCommand.</description>
+  </class>
+  <class name="franka_robot_controllers/JointGroupVelocityController"
+         type="franka_robot_controller_pi.controllers.forward.JointGroupVelocityController"
+         base_class_type="controller_interface::ControllerBase">
+    <description>Forwards a 7-vector (rad/s) from ~command to the velocity interface unchanged.</description>
+  </class>
 </library>

@@ -44,3 +44,13 @@ joint_position_jerk_limited_controller_pi:
   # Fraction of the FCI velocity, acceleration and jerk limits, in (0, 1].
   speed_factor: 1.0
   goal_tolerance: 0.000872665
+
+# Forward-command controllers: <name>/command (std_msgs/Float64MultiArray, 7 values) goes to the
+# joints unchanged, as setCommand; only the FCI layer (rate limiter, reflexes) stands between.
+joint_group_position_controller:
+  type: franka_robot_controllers/JointGroupPositionController
+  joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
+
+joint_group_velocity_controller:
+  type: franka_robot_controllers/JointGroupVelocityController
+  joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]

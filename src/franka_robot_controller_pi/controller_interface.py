@@ -7,7 +7,8 @@ changes its own state.
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from collections.abc import Sequence
+from typing import Optional
 
 from .hardware_interface import HardwareInterface, InterfaceResources, RobotHW
 

@@ -83,7 +83,7 @@ class Errors:
     def __contains__(self, name: str) -> bool:
         return name in self._active
 
-    def __or__(self, other: "Errors") -> "Errors":
+    def __or__(self, other: Errors) -> Errors:
         return Errors(self._active | other._active)
 
     def __eq__(self, other) -> bool:

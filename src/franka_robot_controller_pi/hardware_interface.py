@@ -9,8 +9,9 @@ controller actually took.  Pure Python: no rospy, no pybullet.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Optional
+from typing import Optional
 
 import numpy as np
 
@@ -143,7 +144,7 @@ class FrankaStateHandle:
 
     __slots__ = ("_name", "_getter")
 
-    def __init__(self, name: str, getter: Callable[[], "RobotState"]):
+    def __init__(self, name: str, getter: Callable[[], RobotState]):
         if not callable(getter):
             raise HardwareInterfaceError(f"franka state handle {name!r} needs a state getter")
         self._name, self._getter = name, getter
@@ -152,7 +153,7 @@ class FrankaStateHandle:
     def name(self) -> str:
         return self._name
 
-    def get_robot_state(self) -> "RobotState":
+    def get_robot_state(self) -> RobotState:
         return self._getter()
 
 
@@ -169,7 +170,7 @@ class FrankaModelHandle:
 
     __slots__ = ("_name", "_model", "_state")
 
-    def __init__(self, name: str, model: "RobotModel", state_getter: Callable[[], "RobotState"]):
+    def __init__(self, name: str, model: RobotModel, state_getter: Callable[[], RobotState]):
         self._name, self._model, self._state = name, model, state_getter
 
     @property

@@ -40,7 +40,7 @@ class JointLimits:
     tau_max: np.ndarray
     dtau_max: np.ndarray
 
-    def scaled(self, factor: float) -> "JointLimits":
+    def scaled(self, factor: float) -> JointLimits:
         """Limits with velocity, acceleration and jerk multiplied by ``factor``."""
         if not (0.0 < factor <= 1.0) or not math.isfinite(factor):
             raise ValueError(f"limit scale factor must be in (0, 1], got {factor!r}")

@@ -32,7 +32,7 @@ class NodeHandleBase:
     def resolve(self, name: str) -> str:
         return _join(self.namespace, name)
 
-    def child(self, sub: str) -> "NodeHandleBase":  # pragma: no cover - implemented below
+    def child(self, sub: str) -> NodeHandleBase:  # pragma: no cover - implemented below
         raise NotImplementedError
 
     def get_param(self, name: str, default=_MISSING):
@@ -61,7 +61,7 @@ class RosNodeHandle(NodeHandleBase):
         super().__init__(namespace)
         self._owned: list = []
 
-    def child(self, sub: str) -> "RosNodeHandle":
+    def child(self, sub: str) -> RosNodeHandle:
         return RosNodeHandle(self.resolve(sub))
 
     def get_param(self, name: str, default=_MISSING):
@@ -138,7 +138,7 @@ class FakeNodeHandle(NodeHandleBase):
         self.params = params if params is not None else {}
         self.bus = bus if bus is not None else _FakeBus()
 
-    def child(self, sub: str) -> "FakeNodeHandle":
+    def child(self, sub: str) -> FakeNodeHandle:
         return FakeNodeHandle(self.resolve(sub), self.params, self.bus)
 
     def get_param(self, name: str, default=_MISSING):

@@ -41,7 +41,7 @@ class NodeConfig:
     load_gripper: bool = False
 
     @staticmethod
-    def from_params(get) -> "NodeConfig":
+    def from_params(get) -> NodeConfig:
         """Build from a ``get(name, default)`` function (rospy.get_param on ~names); validated."""
         def as_bool(name, default):
             value = get(name, default)
@@ -143,10 +143,11 @@ class ErrorRecoveryServer:
         restart = [n for n in loop.stopped_by_reflex if n in loop.cm.loaded_names()]
         loop.stopped_by_reflex = []
         if restart:
-            ok, why = loop.cm.switch(start=restart, stop=[], strictness=2, start_asap=False, timeout=self._timeout)
-            if not ok:
-                log.error("error_recovery: errors cleared but restarting %s failed: %s", ", ".join(restart), why)
-                self._server.set_aborted(result, f"restart failed: {why}")
+            res = loop.cm.switch_controller(restart, [], 2, False, self._timeout)
+            if not res.ok:
+                log.error("error_recovery: errors cleared but restarting %s failed: %s",
+                          ", ".join(restart), res.message)
+                self._server.set_aborted(result, f"restart failed: {res.message}")
                 return
         log.info("error_recovery: errors cleared%s", f"; restarted {', '.join(restart)}" if restart else "")
         self._server.set_succeeded(result, "recovered")
@@ -156,13 +157,13 @@ def main(argv=None) -> int:
     import rospy
     from rosgraph_msgs.msg import Clock
 
+    from .cm_ros import ControllerManagerServices
     from .controller_manager import ControllerManager
     from .description import robot_description
     from .franka_sim_hw import FrankaSimHW, load_sim_config
     from .node_handle import RosNodeHandle
     from .plugins import PluginRegistry
     from .ros_logging import bridge_to_rosout
-    from .cm_ros import ControllerManagerServices
 
     rospy.init_node("franka_control", argv=argv, disable_signals=False)
     bridge_to_rosout()
@@ -214,7 +215,7 @@ def main(argv=None) -> int:
                     clock_pub.publish(clock_msg)
     finally:
         services.shutdown()
-        cm.shutdown(loop.time)
+        cm.stop_all(loop.time)
         hw.close()
     return 0
 

@@ -11,7 +11,8 @@ def getter(values):
 
 def test_defaults():
     cfg = NodeConfig.from_params(getter({}))
-    assert (cfg.gui, cfg.sim_time, cfg.speed, cfg.rate_limiting, cfg.cutoff_frequency) == (False, False, 1.0, True, 100.0)
+    got = (cfg.gui, cfg.sim_time, cfg.speed, cfg.rate_limiting, cfg.cutoff_frequency)
+    assert got == (False, False, 1.0, True, 100.0)
 
 
 def test_string_booleans_from_launch_args():

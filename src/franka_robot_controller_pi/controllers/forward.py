@@ -1,0 +1,90 @@
+"""Forward-command controllers (ros_control's position_controllers/JointGroupPositionController
+and velocity_controllers/JointGroupVelocityController).
+
+They pass a 7-vector from ``<controller>/command`` (std_msgs/Float64MultiArray, rad or
+rad/s) straight to the command interface, as ``setCommand`` does on franka_ros: no
+trajectory, no smoothing.  What keeps the arm safe is the FCI layer below (rate limiter,
+necessary-condition checks, reflexes), which this controller exposes on purpose; the
+experiments use it for the paper's direct-step runs.  Malformed messages (wrong
+length, NaN/inf) are rejected here with one log line; out-of-limit values are
+forwarded, and the simulated robot answers them with a reflex, as the real one does.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from ..controller_interface import ControllerBase, ControllerError
+from ..hardware_interface import PositionJointInterface, VelocityJointInterface
+from ..limits import JOINT_NAMES
+from ..realtime_buffer import RealtimeBuffer
+
+log = logging.getLogger("franka_robot_controller_pi.controllers")
+
+
+def read_joint_names(nh, param: str = "joint_names") -> list:
+    """The controller's joint list: exactly the 7 Panda arm joints (franka_hw: all or none)."""
+    names = nh.get_param(param, list(JOINT_NAMES))
+    if not isinstance(names, (list, tuple)) or list(names) != list(JOINT_NAMES):
+        raise ControllerError(
+            f"parameter {nh.resolve(param)} must list the 7 arm joints {list(JOINT_NAMES)} in order, got {names!r}"
+        )
+    return list(names)
+
+
+class _ForwardController(ControllerBase):
+    command_interface: type = PositionJointInterface
+    hold_on_start = True  # position: start by commanding the measured position; velocity: zero
+
+    def init(self, robot_hw, root_nh, controller_nh) -> None:
+        from std_msgs.msg import Float64MultiArray
+
+        names = read_joint_names(controller_nh)
+        iface = self.require(robot_hw, self.command_interface)
+        self._handles = [iface.get_handle(n) for n in names]
+        self._cmd = np.zeros(len(names))
+        self._buffer = RealtimeBuffer()
+        self.rejected = 0
+        self._topic = controller_nh.resolve("command")
+        self._sub = controller_nh.subscribe("command", Float64MultiArray, self._on_command, queue_size=1)
+
+    def _on_command(self, msg) -> None:
+        data = list(getattr(msg, "data", ()))
+        if len(data) != len(self._handles):
+            self.rejected += 1
+            log.error("%s: command rejected: %d values, expected %d", self._topic, len(data), len(self._handles))
+            return
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in data):
+            self.rejected += 1
+            log.error("%s: command rejected: non-finite value in %s", self._topic, data)
+            return
+        self._buffer.write(np.array(data, dtype=float))
+
+    def starting(self, time: float) -> None:
+        self._buffer.clear()
+        if self.hold_on_start:
+            self._cmd[:] = [h.get_position() for h in self._handles]
+        else:
+            self._cmd[:] = 0.0
+
+    def update(self, time: float, period: float) -> None:
+        new = self._buffer.take()
+        if new is not None:
+            self._cmd[:] = new
+        for h, c in zip(self._handles, self._cmd):
+            h.set_command(c)
+
+
+class JointGroupPositionController(_ForwardController):
+    interfaces = (PositionJointInterface,)
+    command_interface = PositionJointInterface
+    hold_on_start = True
+
+
+class JointGroupVelocityController(_ForwardController):
+    interfaces = (VelocityJointInterface,)
+    command_interface = VelocityJointInterface
+    hold_on_start = False
