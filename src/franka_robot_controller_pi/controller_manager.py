@@ -279,11 +279,13 @@ class ControllerManager:
                 self._fault(c, time, "update", exc)
                 self._running = tuple(x for x in self._running if x is not c)
 
-    def stop_all(self, time: float) -> list:
+    def stop_all(self, time: float, commanding_only: bool = False) -> list:
         """Stop every running controller now (loop thread; e.g. on a reflex).
 
+        With ``commanding_only``, controllers that claim no resources (state publishers)
+        keep running, as franka_state_controller does through a reflex.
         A pending switch is withdrawn.  ``robot_hw.do_switch([], stopped)`` is called.
-        Returns the names that were running, so error recovery can restart them.
+        Returns the names that were stopped, so error recovery can restart them.
         """
         with self._switch_lock:
             req = self._pending
@@ -291,6 +293,8 @@ class ControllerManager:
                 self._withdraw(req, "all controllers were stopped (stop_all) before it was applied")
                 logger.warning("queued switch (%s) withdrawn: all controllers were stopped", req.describe())
             running = self._running
+            if commanding_only:
+                running = tuple(c for c in running if any(ir.resources for ir in c.claimed))
             if not running:
                 return []
             infos = [_info(c) for c in running]

@@ -91,7 +91,7 @@ class FrankaControlLoop:
         # Called by hw.write inside the loop: stop every running controller (franka_control does
         # the same when libfranka throws), remember them for error recovery.
         self.reflex_count += 1
-        stopped = self.cm.stop_all(self.time)
+        stopped = self.cm.stop_all(self.time, commanding_only=True)
         if stopped:
             self.stopped_by_reflex = list(stopped)
 

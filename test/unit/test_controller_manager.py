@@ -567,6 +567,16 @@ def test_stop_all_stops_everything_and_returns_names(rig):
     assert rig.switch(names).ok and rig.cm.running_names() == ["pos", "state"]  # recovery restarts them
 
 
+def test_stop_all_commanding_only_keeps_state_controllers_running(rig):
+    rig.load("pos", "state")
+    assert rig.switch(["state", "pos"]).ok
+    assert rig.cm.stop_all(rig.t, commanding_only=True) == ["pos"]
+    assert rig.cm.running_names() == ["state"] and rig.state("pos") == "stopped"
+    assert rig.hw.switch_calls[-1] == ([], ["pos"])
+    rig.cycle(5)  # the state controller keeps being updated
+    assert rig.state("state") == "running"
+
+
 def test_stop_all_withdraws_a_pending_switch(rig):
     rig.load("pos")
     assert rig.cm.switch_controller(["pos"], [], STRICT, True, 0.0).ok
