@@ -1,0 +1,333 @@
+"""``make bench``: loop speed, cycle cost, controller-manager cost and teleop latency.
+
+Everything runs in-process on the real classes (PyBullet Panda, simulated franka_hw,
+controller manager, controllers from the plugin XML with their parameters from
+config/franka_controllers.yaml), without a ROS master, so the figures are the cost of the
+loop itself.  Results go to ``--out`` (docs/BENCHMARKS.md) as Markdown with the commit and
+the machine, and are printed.  They are goals to watch, not test assertions: this machine
+is noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import subprocess
+import sys
+import time
+
+import numpy as np
+import yaml
+
+from .clocks import RealTimeClock, SimTimeClock
+from .limits import JOINT_NAMES
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def _controller_params() -> dict:
+    with open(os.path.join(ROOT, "config", "franka_controllers.yaml")) as fh:
+        data = yaml.safe_load(fh)
+    return {f"/{k}": v for k, v in data.items()}
+
+
+def _joint_state(names, positions, velocities):
+    from sensor_msgs.msg import JointState
+
+    return JointState(name=list(names), position=list(positions), velocity=list(velocities))
+
+
+def build(hw, controllers: list, running: list):
+    """A controller manager on ``hw`` with ``controllers`` loaded and ``running`` started."""
+    from .controller_manager import ControllerManager
+    from .node_handle import FakeNodeHandle
+    from .plugins import PluginRegistry
+
+    params = _controller_params()
+    for name in controllers:
+        if f"/{name}" not in params:  # extra instances of a type, e.g. state_controller_2
+            base = name.rsplit("_", 1)[0]
+            params[f"/{name}"] = dict(params[f"/{base}"])
+    nh = FakeNodeHandle("/", params)
+    cm = ControllerManager(hw, nh, PluginRegistry())
+    for name in controllers:
+        res = cm.load_controller(name)
+        if not res.ok:
+            raise RuntimeError(f"bench: cannot load {name}: {res.message}")
+    res = cm.switch_controller(running, [], 2, True, 5.0)
+    if not res.ok:
+        raise RuntimeError(f"bench: cannot start {running}: {res.message}")
+    return cm, nh
+
+
+def percentiles(samples) -> dict:
+    a = np.asarray(samples, dtype=float)
+    return {"median": float(np.median(a)), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
+
+
+def bench_cycle(cycles: int) -> dict:
+    """Cycle cost split into read / update / write / step, trapezoid controller moving."""
+    from .franka_sim_hw import FrankaSimHW, load_sim_config
+    from .sim_node import FrankaControlLoop
+
+    hw = FrankaSimHW(load_sim_config())
+    try:
+        cm, nh = build(hw, ["franka_state_controller", "joint_position_controller_pi"],
+                       ["franka_state_controller", "joint_position_controller_pi"])
+        loop = FrankaControlLoop(hw, cm)
+        clock = SimTimeClock(1e-3, 0.0)
+        for _ in range(5):
+            loop.cycle(*clock.next())  # applies the queued start
+        goal = [0.5, -0.6, 0.3, -2.0, 0.4, 1.8, 0.5]
+        nh.publish("/franka_robot/teleop_cmd", _joint_state(JOINT_NAMES, goal, [0.5] * 7))
+        parts = {"read": [], "update": [], "write": [], "step": [], "cycle": []}
+        pc = time.perf_counter
+        wall0 = pc()
+        for _ in range(cycles):
+            t, period = clock.next()
+            loop.time = t
+            a = pc()
+            hw.read(t, period)
+            b = pc()
+            cm.update(t, period)
+            c = pc()
+            hw.write(t, period)
+            d = pc()
+            hw.step()
+            e = pc()
+            parts["read"].append(b - a)
+            parts["update"].append(c - b)
+            parts["write"].append(d - c)
+            parts["step"].append(e - d)
+            parts["cycle"].append(e - a)
+        wall = pc() - wall0
+        out = {k: percentiles(np.array(v) * 1e6) for k, v in parts.items()}
+        out["speed"] = (cycles * 1e-3) / wall
+        out["reflexes"] = loop.reflex_count
+        return out
+    finally:
+        hw.close()
+
+
+def bench_realtime(seconds: float) -> dict:
+    """The real-time loop: achieved rate and period statistics, trapezoid controller moving."""
+    from .franka_sim_hw import FrankaSimHW, load_sim_config
+    from .sim_node import FrankaControlLoop
+
+    hw = FrankaSimHW(load_sim_config())
+    try:
+        cm, nh = build(hw, ["franka_state_controller", "joint_position_controller_pi"],
+                       ["franka_state_controller", "joint_position_controller_pi"])
+        loop = FrankaControlLoop(hw, cm)
+        clock = RealTimeClock(1e-3)
+        for _ in range(5):
+            loop.cycle(*clock.next())
+        nh.publish("/franka_robot/teleop_cmd", _joint_state(["panda_joint1"], [0.8], [0.3]))
+        periods = []
+        n = int(seconds * 1000)
+        t_start = time.perf_counter()
+        for _ in range(n):
+            t, period = clock.next()
+            loop.cycle(t, period)
+            periods.append(period)
+        wall = time.perf_counter() - t_start
+        p = np.array(periods[1:]) * 1e3
+        dev = np.abs(p - 1.0)
+        return {
+            "rate": n / wall,
+            "period_ms": percentiles(p),
+            "deviation_ms": percentiles(dev),
+            "overruns": int(np.sum(p > 2.0)),
+        }
+    finally:
+        hw.close()
+
+
+def bench_manager(cycles: int) -> dict:
+    """Controller manager + controller cost per cycle on ideal fake hardware (no physics)."""
+    from .fake_hw import FakeRobotHW
+
+    out = {}
+    sets = {
+        "1 controller (trapezoid)": (["joint_position_controller_pi"], ["joint_position_controller_pi"]),
+        "4 controllers (trapezoid + 3 state controllers)": (
+            ["joint_position_controller_pi", "franka_state_controller", "franka_state_controller_2",
+             "franka_state_controller_3"],
+            ["joint_position_controller_pi", "franka_state_controller", "franka_state_controller_2",
+             "franka_state_controller_3"],
+        ),
+    }
+    for label, (load, run) in sets.items():
+        hw = FakeRobotHW()
+        cm, nh = build(hw, load, run)
+        t = 0.0
+        for _ in range(5):
+            t += 1e-3
+            cm.update(t, 1e-3)
+        nh.publish("/franka_robot/teleop_cmd", _joint_state(JOINT_NAMES, [0.5, -0.6, 0.3, -2.0, 0.4, 1.8, 0.5],
+                                                            [0.5] * 7))
+        samples = []
+        pc = time.perf_counter
+        for _ in range(cycles):
+            t += 1e-3
+            hw.read(t, 1e-3)
+            a = pc()
+            cm.update(t, 1e-3)
+            samples.append(pc() - a)
+            hw.write(t, 1e-3)
+        out[label] = percentiles(np.array(samples) * 1e6)
+        for name in run:
+            cm.get_controller(name)._do_stop(t)
+    return out
+
+
+def bench_teleop_latency(trials: int) -> dict:
+    """From a teleop message reaching the controller's subscriber callback to the first cycle
+    whose command differs, in real-time pacing (the ROS transport is not included)."""
+    from .franka_sim_hw import FrankaSimHW, load_sim_config
+    from .sim_node import FrankaControlLoop
+
+    hw = FrankaSimHW(load_sim_config())
+    try:
+        cm, nh = build(hw, ["franka_state_controller", "joint_position_controller_pi"],
+                       ["franka_state_controller", "joint_position_controller_pi"])
+        loop = FrankaControlLoop(hw, cm)
+        clock = RealTimeClock(1e-3)
+        for _ in range(5):
+            loop.cycle(*clock.next())
+        handle = hw.get("hardware_interface::PositionJointInterface").get_handle("panda_joint7")
+        rng = np.random.default_rng(1)
+        lat = []
+        base = handle.get_command()
+        for k in range(trials):
+            # wait a random fraction of a cycle so the message lands anywhere in the cycle
+            for _ in range(int(rng.integers(1, 20))):
+                loop.cycle(*clock.next())
+            goal = base + (0.02 if k % 2 == 0 else 0.0)
+            before = handle.get_command()
+            t_pub = time.perf_counter()
+            nh.publish("/franka_robot/teleop_cmd", _joint_state(["panda_joint7"], [goal], [0.5]))
+            for _ in range(100):
+                loop.cycle(*clock.next())
+                if handle.get_command() != before:
+                    lat.append(time.perf_counter() - t_pub)
+                    break
+            for _ in range(300):  # let the short move finish
+                loop.cycle(*clock.next())
+        return percentiles(np.array(lat) * 1e3) | {"n": len(lat)}
+    finally:
+        hw.close()
+
+
+def machine() -> str:
+    try:
+        cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")), "")
+    except OSError:
+        cpu = platform.processor()
+    return f"{platform.node()}: {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
+
+
+def commit() -> str:
+    try:
+        rev = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                             check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True).stdout.strip()
+        return rev + ("+local changes" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def report(res: dict, args) -> str:
+    c, r, m, lat = res["cycle"], res["realtime"], res["manager"], res["latency"]
+    fmt = lambda d: f"{d['median']:.1f} | {d['p99']:.1f} | {d['max']:.1f}"  # noqa: E731
+    lines = [
+        "# Benchmarks",
+        "",
+        f"Written by `make bench` (`python -m franka_robot_controller_pi.bench`) on "
+        f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, commit `{commit()}`.",
+        f"Machine: {machine()}.",
+        "These are measurements on a shared, noisy machine; goals are stated beside them and are not test assertions.",
+        "",
+        "## Loop speed and cycle cost",
+        "",
+        f"Simulated time, as fast as possible, trapezoid controller moving all 7 joints and the state controller "
+        f"running, {args.cycles} cycles:",
+        "",
+        "| measure | value | goal |",
+        "|---|---|---|",
+        f"| speed relative to real time | {c['speed']:.2f}x | ≥ 10x |",
+        f"| real-time loop achieved rate ({args.seconds:g} s) | {r['rate']:.1f} Hz | mean 1000 Hz |",
+        f"| real-time period p50 / p99 / max | {r['period_ms']['median']:.3f} / {r['period_ms']['p99']:.3f} / "
+        f"{r['period_ms']['max']:.3f} ms | |",
+        f"| real-time period deviation from 1 ms p50 / p99 / max | {r['deviation_ms']['median']:.3f} / "
+        f"{r['deviation_ms']['p99']:.3f} / {r['deviation_ms']['max']:.3f} ms | p99 ≤ 0.3 ms |",
+        f"| real-time cycles longer than 2 ms | {r['overruns']} | |",
+        "",
+        "Cost of one cycle, µs:",
+        "",
+        "| part | median | p99 | max |",
+        "|---|---|---|---|",
+    ]
+    for part in ("read", "update", "write", "step", "cycle"):
+        lines.append(f"| {part} | {fmt(c[part])} |")
+    lines += [
+        "",
+        "## Controller manager",
+        "",
+        "`ControllerManager.update` (manager plus controllers) per cycle on the ideal fake hardware, µs "
+        "(goal ≤ 100 µs):",
+        "",
+        "| running | median | p99 | max |",
+        "|---|---|---|---|",
+    ]
+    for label, d in m.items():
+        lines.append(f"| {label} | {fmt(d)} |")
+    lines += [
+        "",
+        "## Teleop latency",
+        "",
+        f"From a teleop JointState reaching the controller's subscriber callback to the first cycle whose "
+        f"position command changed, real-time pacing, {lat['n']} trials, ms (the ROS transport is not included; "
+        f"rospy adds its own delivery time on top):",
+        "",
+        "| median | p99 | max |",
+        "|---|---|---|",
+        f"| {lat['median']:.3f} | {lat['p99']:.3f} | {lat['max']:.3f} |",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="bench", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default=os.path.join(ROOT, "docs", "BENCHMARKS.md"))
+    ap.add_argument("--cycles", type=int, default=10000, help="cycles for the cycle-cost and manager figures")
+    ap.add_argument("--seconds", type=float, default=5.0, help="duration of the real-time loop run")
+    ap.add_argument("--trials", type=int, default=200, help="teleop latency trials")
+    args = ap.parse_args(argv)
+    if args.cycles < 100 or not (0.5 <= args.seconds <= 600) or args.trials < 1:
+        print("bench: need --cycles >= 100, 0.5 <= --seconds <= 600, --trials >= 1", file=sys.stderr)
+        return 2
+    res = {}
+    print("bench: cycle cost and simulated-time speed ...", flush=True)
+    res["cycle"] = bench_cycle(args.cycles)
+    print("bench: real-time loop ...", flush=True)
+    res["realtime"] = bench_realtime(args.seconds)
+    print("bench: controller manager ...", flush=True)
+    res["manager"] = bench_manager(args.cycles)
+    print("bench: teleop latency ...", flush=True)
+    res["latency"] = bench_teleop_latency(args.trials)
+    text = report(res, args)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out, "w") as fh:
+        fh.write(text)
+    print(text)
+    print(f"bench: wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
