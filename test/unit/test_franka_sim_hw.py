@@ -1,0 +1,619 @@
+"""FrankaSimHW through the RobotHW API, with minimal in-test controllers driving the handles
+directly (no controller manager, no roscore).  Each cycle is read -> (switch) -> set_command ->
+write -> step, as in the node."""
+
+import logging
+import math
+
+import numpy as np
+import pytest
+
+from franka_robot_controller_pi import fci
+from franka_robot_controller_pi.errors import RobotMode
+from franka_robot_controller_pi.franka_sim_hw import (
+    FrankaSimHW,
+    SimConfig,
+    StoppingViolation,
+    braking_distance,
+    load_sim_config,
+)
+from franka_robot_controller_pi.hardware_interface import (
+    EFFORT_JOINT_INTERFACE,
+    FRANKA_MODEL_INTERFACE,
+    FRANKA_STATE_INTERFACE,
+    JOINT_STATE_INTERFACE,
+    POSITION_JOINT_INTERFACE,
+    VELOCITY_JOINT_INTERFACE,
+    ControllerInfo,
+    InterfaceResources,
+)
+from franka_robot_controller_pi.limits import FCI_LIMITS, JOINT_NAMES, START_POSE
+
+DT = 1e-3
+TOL_DEG = 0.05  # the tracking requirement
+LOGGER = "franka_robot_controller_pi.franka_hw"
+
+
+def info(name, *ifaces, joints=JOINT_NAMES):
+    return ControllerInfo(name, "test/" + name, [InterfaceResources(i, frozenset(joints)) for i in ifaces])
+
+
+class Driver:
+    """A minimal controller: takes the handles of one command interface, starts via do_switch."""
+
+    def __init__(self, hw, iface=POSITION_JOINT_INTERFACE, name="ctrl", extra=()):
+        self.hw = hw
+        self.handles = [hw.get(iface).get_handle(n) for n in JOINT_NAMES]
+        self.extra = [[hw.get(i).get_handle(n) for n in JOINT_NAMES] for i in extra]
+        self.info = info(name, iface, *extra)
+        self.k = 0
+
+    def start(self):
+        """read, then the switch (as the manager applies it between read and update)."""
+        self.hw.read(self.k * DT, DT)
+        self.hw.do_switch([self.info], [])
+        return np.array([h.get_position() for h in self.handles])
+
+    def stop(self):
+        self.hw.do_switch([], [self.info])
+
+    def finish_cycle(self, cmd, extra_cmds=()):
+        for h, c in zip(self.handles, cmd):
+            h.set_command(c)
+        for hs, cmds in zip(self.extra, extra_cmds):
+            for h, c in zip(hs, cmds):
+                h.set_command(c)
+        out = self.hw.write(self.k * DT, DT)
+        self.hw.step()
+        self.k += 1
+        return out
+
+    def cycle(self, cmd, extra_cmds=()):
+        self.hw.read(self.k * DT, DT)
+        return self.finish_cycle(cmd, extra_cmds)
+
+
+@pytest.fixture
+def make_hw():
+    made = []
+
+    def make(**cfg):
+        hw = FrankaSimHW(SimConfig(**cfg))
+        made.append(hw)
+        return hw
+
+    yield make
+    for hw in made:
+        hw.close()
+
+
+def trapezoid(distance, v, a):
+    """s(t) from 0 to |distance| (acceleration-limited, v may be lowered), and its duration."""
+    d = abs(distance)
+    ta = v / a
+    if a * ta * ta > d:
+        ta = math.sqrt(d / a)
+        v = a * ta
+    tc = (d - a * ta * ta) / v
+    T = 2 * ta + tc
+
+    def s(t):
+        if t <= 0:
+            return 0.0
+        if t < ta:
+            return 0.5 * a * t * t
+        if t < ta + tc:
+            return 0.5 * a * ta * ta + v * (t - ta)
+        if t < T:
+            return d - 0.5 * a * (T - t) ** 2
+        return d
+
+    return s, T
+
+
+def track(hw, joint, q0, q1, v, a, settle=0.3):
+    """Move one joint q0 -> q1 (rad) on a trapezoid; returns the max internal error |q_d - q|,
+    the max error against the controller's command (command of cycle k vs q measured at k+1),
+    and the final error, all in degrees."""
+    start = START_POSE.copy()
+    start[joint] = q0
+    hw.sim.set_state(start)
+    drv = Driver(hw)
+    base = drv.start()
+    s, T = trapezoid(q1 - q0, v, a)
+    sign = math.copysign(1.0, q1 - q0)
+    e_int = e_cmd = 0.0
+    prev = None
+    for k in range(int((T + settle) / DT)):
+        hw.read(k * DT, DT)
+        rs = hw.robot_state
+        if prev is not None:
+            e_int = max(e_int, np.max(np.abs(rs.q_d - rs.q)))
+            e_cmd = max(e_cmd, np.max(np.abs(prev - rs.q)))
+        cmd = base.copy()
+        cmd[joint] += sign * s(k * DT)
+        assert drv.finish_cycle(cmd) == []
+        prev = cmd
+    hw.read(0, DT)
+    final = abs(hw.robot_state.q[joint] - q1)
+    return np.rad2deg(e_int), np.rad2deg(e_cmd), np.rad2deg(final)
+
+
+# -- interfaces and state -------------------------------------------------------------------------
+
+def test_interfaces_and_resources(make_hw):
+    hw = make_hw()
+    for iface in (JOINT_STATE_INTERFACE, POSITION_JOINT_INTERFACE, VELOCITY_JOINT_INTERFACE, EFFORT_JOINT_INTERFACE):
+        assert hw.get(iface).get_names() == list(JOINT_NAMES)
+    assert hw.get(FRANKA_STATE_INTERFACE).get_names() == ["panda_robot"]
+    assert hw.get(FRANKA_MODEL_INTERFACE).get_names() == ["panda_model"]
+    rs = hw.get(FRANKA_STATE_INTERFACE).get_handle("panda_robot").get_robot_state()
+    assert rs is hw.robot_state
+    model = hw.get(FRANKA_MODEL_INTERFACE).get_handle("panda_model")
+    hw.read(0.0, DT)
+    np.testing.assert_allclose(rs.q, START_POSE, atol=1e-9)
+    np.testing.assert_allclose(rs.O_T_EE, model.get_pose("panda_EE"), atol=1e-9)
+    assert rs.O_T_EE.shape == (4, 4)
+    assert rs.robot_mode == RobotMode.IDLE
+    assert not rs.current_errors and not rs.last_motion_errors
+    assert rs.control_command_success_rate == 1.0
+    np.testing.assert_allclose(model.get_gravity(), hw.model.gravity(START_POSE))
+
+
+def test_idle_arm_is_held_for_2_s(make_hw):
+    hw = make_hw()
+    for k in range(2000):
+        hw.read(k * DT, DT)
+        assert hw.write(k * DT, DT) == []
+        hw.step()
+    hw.read(2.0, DT)
+    rs = hw.robot_state
+    assert np.max(np.abs(rs.q - START_POSE)) < 1e-4
+    # tau_J is the applied torque: gravity compensation; tau_J_d excludes gravity.
+    np.testing.assert_allclose(rs.tau_J, hw.model.gravity(rs.q), atol=1e-3)
+    np.testing.assert_allclose(rs.tau_J_d, 0.0, atol=1e-3)
+    assert rs.time == pytest.approx(2.0)
+
+
+# -- tracking -------------------------------------------------------------------------------------
+
+# The paper's per-joint ranges (REFERENCE §8), degrees.
+PAPER_RANGES = [(0, 15), (-45, -60), (0, 15), (-60, -45), (0, 15), (90, 75), (45, 30)]
+
+
+@pytest.mark.parametrize("joint", range(7))
+def test_trapezoid_10_deg_s_is_tracked_within_0_05_deg(make_hw, joint):
+    hw = make_hw()  # default: rate limiting on, 100 Hz low-pass
+    q0, q1 = np.deg2rad(PAPER_RANGES[joint])
+    e_int, e_cmd, final = track(hw, joint, q0, q1, np.deg2rad(10.0), 1.0)
+    print(f"J{joint + 1} 10 deg/s: |q_d - q| {e_int:.2e} deg, |cmd - q| {e_cmd:.4f} deg, final {final:.2e} deg")
+    assert e_int < TOL_DEG
+    assert e_cmd < TOL_DEG  # includes the 100 Hz filter's lag (0.016 deg at 10 deg/s)
+    assert final < TOL_DEG
+
+
+@pytest.mark.parametrize("joint, q0, q1", [(0, 0.0, 90.0), (3, -135.0, -60.0), (6, 45.0, -45.0)])
+def test_move_at_120_deg_s_is_tracked_within_0_05_deg(make_hw, joint, q0, q1):
+    v, a = np.deg2rad(120.0), 5.0
+    hw = make_hw()
+    e_int, e_cmd, final = track(hw, joint, np.deg2rad(q0), np.deg2rad(q1), v, a)
+    print(f"J{joint + 1} 120 deg/s, 100 Hz filter: |q_d - q| {e_int:.2e} deg, |cmd - q| {e_cmd:.4f} deg")
+    assert e_int < TOL_DEG  # the robot tracks the processed command
+    assert final < TOL_DEG
+    # Against the raw command the 100 Hz filter lags a ramp by dt (1 - k) / k (libfranka does the same).
+    k = fci.filter_gain(DT, 100.0)
+    assert e_cmd == pytest.approx(np.rad2deg(v * DT * (1 - k) / k), rel=0.1)
+    # With the filter off the command itself is tracked within the requirement.
+    hw2 = make_hw(cutoff_frequency=1000.0)
+    e_int2, e_cmd2, final2 = track(hw2, joint, np.deg2rad(q0), np.deg2rad(q1), v, a)
+    print(f"J{joint + 1} 120 deg/s, no filter: |cmd - q| {e_cmd2:.2e} deg")
+    assert e_cmd2 < TOL_DEG and e_int2 < TOL_DEG and final2 < TOL_DEG
+
+
+def test_without_feedforward_the_gazebo_gains_lag(make_hw):
+    """Documents why the mass feedforward is on: PD + gravity + Coriolis alone misses 0.05 deg."""
+    hw = make_hw(mass_feedforward=False, cutoff_frequency=1000.0)
+    e_int, _, _ = track(hw, 3, np.deg2rad(-60), np.deg2rad(-45), np.deg2rad(10.0), 1.0)
+    assert e_int > TOL_DEG
+
+
+def test_velocity_interface_tracks(make_hw):
+    hw = make_hw()
+    drv = Driver(hw, VELOCITY_JOINT_INTERFACE)
+    drv.start()
+    s, T = trapezoid(0.5, 1.0, 2.0)  # velocity profile = derivative of s, by differences
+    worst = 0.0
+    for k in range(int((T + 0.3) / DT)):
+        hw.read(k * DT, DT)
+        worst = max(worst, np.max(np.abs(hw.robot_state.q_d - hw.robot_state.q)))
+        v = np.zeros(7)
+        v[0] = (s((k + 1) * DT) - s(k * DT)) / DT
+        assert drv.finish_cycle(v) == []
+    assert np.rad2deg(worst) < TOL_DEG
+    assert hw.robot_state.q[0] == pytest.approx(START_POSE[0] + 0.5, abs=2e-3)  # filter lag on velocity
+
+
+# -- limits and reflexes ------------------------------------------------------------------------------
+
+def _within_limits(q):
+    return np.all(q >= FCI_LIMITS.q_min) and np.all(q <= FCI_LIMITS.q_max)
+
+
+def _drive_joint4_to(hw, target, cycles=1500, ramp=None):
+    drv = Driver(hw)
+    base = drv.start()
+    reflexes, worst = [], 0.0
+    for k in range(cycles):
+        hw.read(k * DT, DT)
+        q = hw.robot_state.q.copy()
+        assert _within_limits(q), q
+        worst = min(worst, q[3])
+        cmd = base.copy()
+        cmd[3] = target if ramp is None else max(target, base[3] - ramp * k * DT)
+        out = drv.finish_cycle(cmd)
+        if out:
+            reflexes.append((k, out))
+    return reflexes, worst
+
+
+def test_command_beyond_joint_limit_is_a_reflex_with_rate_limiting(make_hw, caplog):
+    hw = make_hw()
+    calls = []
+    hw.on_reflex = calls.append
+    with caplog.at_level(logging.ERROR, logger=LOGGER):
+        reflexes, lowest = _drive_joint4_to(hw, -3.2)
+    assert len(reflexes) == 1 and len(calls) == 1
+    violations = reflexes[0][1]
+    assert calls[0] == violations
+    flags = {v.flag for v in violations}
+    assert flags == {"joint_motion_generator_position_limits_violation"}
+    assert violations[0].joint == 3 and violations[0].limit == pytest.approx(-3.0718)
+    assert isinstance(violations[0], StoppingViolation)  # refused once it could no longer stop in time
+    assert lowest >= FCI_LIMITS.q_min[3]
+    rs = hw.robot_state
+    assert rs.robot_mode == RobotMode.REFLEX
+    assert "joint_motion_generator_position_limits_violation" in rs.current_errors
+    assert "joint_motion_generator_position_limits_violation" in rs.last_motion_errors
+    records = [r for r in caplog.records if r.name == LOGGER]
+    assert len(records) == 1  # logged once, not every cycle
+    msg = records[0].getMessage()
+    for word in ("panda_joint4", "position", "q_min", "-3.0718"):
+        assert word in msg
+    # The arm is held at rest, inside the limits.
+    assert abs(rs.dq[3]) < 1e-3 and _within_limits(rs.q)
+
+
+def test_step_beyond_joint_limit_without_rate_limiting_is_a_velocity_reflex(make_hw):
+    hw = make_hw(rate_limiting=False, cutoff_frequency=1000.0)
+    reflexes, lowest = _drive_joint4_to(hw, -3.2, cycles=500)
+    assert len(reflexes) == 1 and reflexes[0][0] == 0
+    flags = {v.flag for v in reflexes[0][1]}
+    assert "joint_motion_generator_velocity_limits_violation" in flags
+    assert "joint_motion_generator_velocity_discontinuity" in flags  # the acceleration check
+    hw.read(0, DT)
+    assert np.max(np.abs(hw.robot_state.q - START_POSE)) < 1e-4  # nothing applied, the arm held
+
+
+def test_ramp_beyond_joint_limit_without_rate_limiting_stops_inside(make_hw):
+    hw = make_hw(rate_limiting=False, cutoff_frequency=1000.0)
+    # A command ramping up (5 rad/s^2) to 1.5 rad/s towards -3.2 rad: valid until it cannot stop.
+    v_max = 1.5
+    drv = Driver(hw)
+    base = drv.start()
+    reflexes = []
+    pos, vel = base[3], 0.0
+    for k in range(1500):
+        hw.read(k * DT, DT)
+        assert _within_limits(hw.robot_state.q)
+        vel = max(vel - 5.0 * DT, -v_max)
+        pos = max(pos + vel * DT, -3.2)
+        cmd = base.copy()
+        cmd[3] = pos
+        out = drv.finish_cycle(cmd)
+        if out:
+            reflexes.append(out)
+    assert len(reflexes) == 1
+    assert {v.flag for v in reflexes[0]} == {"joint_motion_generator_position_limits_violation"}
+    assert hw.robot_state.q[3] > FCI_LIMITS.q_min[3]
+
+
+def test_braking_distance_matches_the_hold_brake():
+    v = np.array([2.1, -1.0, 0.004, 0.0, 2.6, -2.6, 0.3])
+    a = np.asarray(FCI_LIMITS.ddq_max)
+    d = braking_distance(v, a, DT)
+    # Simulate the brake: the velocity drops by a*dt per cycle.
+    q, vv = np.zeros(7), v.copy()
+    while np.any(vv != 0):
+        vv = vv - np.sign(vv) * np.minimum(np.abs(vv), a * DT)
+        q += vv * DT
+    np.testing.assert_allclose(np.abs(q), d, atol=1e-12)
+    assert np.all(d <= v * v / (2 * a) + 1e-15)
+
+
+def test_nan_command_is_a_reflex_nothing_applied(make_hw, caplog):
+    hw = make_hw()
+    drv = Driver(hw)
+    base = drv.start()
+    for _ in range(50):
+        assert drv.cycle(base) == []
+    bad = base.copy()
+    bad[2] = np.nan
+    with caplog.at_level(logging.ERROR, logger=LOGGER):
+        out = drv.cycle(bad)
+    assert out and out[0].quantity == "non-finite" and out[0].joint == 2
+    assert fci.FLAG_NON_FINITE in hw.current_errors
+    assert np.all(np.isfinite(hw.sim.applied_torque))
+    hw.read(0, DT)
+    held = hw.robot_state.q.copy()
+    assert hw.robot_state.robot_mode == RobotMode.REFLEX
+    # The controller keeps sending (valid, then NaN) commands: ignored, the arm stays held.
+    moved = base.copy()
+    moved[0] += 0.3
+    for k in range(500):
+        assert drv.cycle(moved if k % 2 else bad) == []
+    hw.read(0, DT)
+    assert np.max(np.abs(hw.robot_state.q - held)) < 1e-4
+    assert len([r for r in caplog.records if r.name == LOGGER]) == 1
+
+
+def test_clear_errors_recovers_and_motion_works_again(make_hw):
+    hw = make_hw()
+    drv = Driver(hw)
+    hw.on_reflex = lambda violations: hw.do_switch([], [drv.info])  # as the node's stop_all does
+    base = drv.start()
+    bad = base.copy()
+    bad[0] = np.inf
+    assert drv.cycle(bad)
+    assert hw.active_mode is None and hw.has_errors()
+    why = hw.prepare_switch([drv.info], [])
+    assert why and "reflex" in why and "error recovery" in why
+    flag = fci.FLAG_NON_FINITE
+    hw.clear_errors()
+    assert not hw.has_errors() and not hw.current_errors
+    assert flag in hw.last_motion_errors  # kept for diagnosis
+    hw.read(0, DT)
+    assert hw.robot_state.robot_mode == RobotMode.IDLE
+    assert not hw.robot_state.current_errors
+    assert hw.prepare_switch([drv.info], []) is None
+    e_int, e_cmd, final = track(hw, 0, hw.robot_state.q[0], hw.robot_state.q[0] + np.deg2rad(10.0),
+                                np.deg2rad(10.0), 1.0)
+    assert e_int < TOL_DEG and e_cmd < TOL_DEG and final < TOL_DEG
+    assert hw.robot_state.robot_mode == RobotMode.MOVE
+
+
+def test_measured_state_outside_limits_is_a_reflex(make_hw):
+    hw = make_hw()
+    q = START_POSE.copy()
+    q[5] = -0.05  # below joint 6's q_min (-0.0175)
+    hw.sim.set_state(q)
+    hw.read(0, DT)
+    out = hw.write(0, DT)
+    assert out and out[0].flag == "joint_position_limits_violation" and out[0].source == "measured"
+    for _ in range(300):
+        hw.step()
+        hw.read(0, DT)
+        hw.write(0, DT)
+    assert hw.robot_state.q[5] >= FCI_LIMITS.q_min[5] - 1e-6  # pushed back inside (stop + hold target)
+
+
+def test_stopping_a_moving_controller_brakes_and_holds(make_hw):
+    hw = make_hw()
+    drv = Driver(hw)
+    base = drv.start()
+    s, _ = trapezoid(1.0, 1.5, 10.0)
+    for k in range(200):
+        cmd = base.copy()
+        cmd[0] += s(k * DT)
+        assert drv.cycle(cmd) == []
+    hw.read(0, DT)
+    assert abs(hw.robot_state.dq[0]) > 1.0
+    drv.stop()
+    assert hw.active_mode is None
+    for _ in range(500):
+        hw.read(0, DT)
+        assert hw.write(0, DT) == []
+        hw.step()
+    hw.read(0, DT)
+    rs = hw.robot_state
+    assert abs(rs.dq[0]) < 1e-6 and rs.robot_mode == RobotMode.IDLE
+    # Braked at ddq_max (15 rad/s^2 for joint 1): stopped within v^2 / (2 a) of where it was.
+    assert rs.q[0] < base[0] + 1.0
+
+
+def test_hold_position_after_abort(make_hw):
+    hw = make_hw()
+    drv = Driver(hw)
+    drv.start()
+    assert hw.active_mode == "position" and hw.robot_mode == RobotMode.MOVE
+    hw.hold_position(drv.info.claimed_resources)
+    assert hw.active_mode is None and hw.robot_mode == RobotMode.IDLE
+    q0 = hw.robot_state.q.copy()
+    for _ in range(500):
+        assert drv.cycle(q0 + 0.2) == []  # the aborted controller's leftovers are ignored
+    hw.read(0, DT)
+    assert np.max(np.abs(hw.robot_state.q - q0)) < 1e-4
+
+
+# -- packet loss ---------------------------------------------------------------------------------
+
+def _run_with_loss(hw, cycles):
+    drv = Driver(hw)
+    base = drv.start()
+    out = []
+    for k in range(cycles):
+        cmd = base.copy()
+        cmd[0] += 0.2 * k * DT  # slow ramp: extrapolation keeps it going
+        r = drv.cycle(cmd)
+        if r:
+            out.append((k, r))
+    return out
+
+
+def test_20_lost_packets_in_a_row_is_a_communication_reflex(make_hw):
+    hw = make_hw(packet_loss_burst_start=100, packet_loss_burst_length=20)
+    out = _run_with_loss(hw, 300)
+    assert len(out) == 1
+    k, violations = out[0]
+    assert k == 119
+    assert [v.flag for v in violations] == ["communication_constraints_violation"]
+    assert "communication_constraints_violation" in hw.current_errors
+
+
+def test_19_lost_packets_are_bridged_by_extrapolation(make_hw):
+    hw = make_hw(packet_loss_burst_start=100, packet_loss_burst_length=19)
+    assert _run_with_loss(hw, 150) == []
+    hw.read(0, DT)
+    assert hw.robot_state.control_command_success_rate == pytest.approx(0.81)
+    assert np.rad2deg(np.max(np.abs(hw.robot_state.q_d - hw.robot_state.q))) < TOL_DEG
+
+
+def test_random_packet_loss_rate(make_hw):
+    hw = make_hw(packet_loss_rate=0.2, packet_loss_seed=3)
+    assert _run_with_loss(hw, 400) == []
+    hw.read(0, DT)
+    assert 0.6 < hw.robot_state.control_command_success_rate < 0.95
+
+
+# -- effort ------------------------------------------------------------------------------------------
+
+def test_effort_interface_adds_torque_on_gravity_compensation(make_hw):
+    hw = make_hw()
+    drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+    drv.start()
+    assert hw.active_mode == "effort"
+    for _ in range(1000):
+        assert drv.cycle(np.zeros(7)) == []
+    hw.read(0, DT)
+    assert np.max(np.abs(hw.robot_state.q - START_POSE)) < 1e-4
+    np.testing.assert_allclose(hw.robot_state.tau_J_d, 0.0, atol=1e-9)
+    tau = np.zeros(7)
+    tau[6] = 0.05
+    for _ in range(100):
+        assert drv.cycle(tau) == []
+    hw.read(0, DT)
+    assert hw.robot_state.dq[6] > 0.1  # joint 7 accelerates under the effort command
+
+
+def test_effort_step_without_rate_limiting_is_a_torque_discontinuity(make_hw):
+    hw = make_hw(rate_limiting=False)
+    drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+    drv.start()
+    tau = np.zeros(7)
+    tau[0] = 5.0  # 5 Nm in 1 ms = 5000 Nm/s > 1000 Nm/s
+    out = drv.cycle(tau)
+    assert [v.flag for v in out] == ["controller_torque_discontinuity"]
+
+
+def test_effort_step_with_rate_limiting_is_ramped(make_hw):
+    hw = make_hw()
+    drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+    drv.start()
+    tau = np.zeros(7)
+    tau[0] = 2.0
+    assert drv.cycle(tau) == []
+    hw.read(0, DT)
+    assert hw.robot_state.tau_J_d[0] == pytest.approx(1.0 - 1e-6, abs=1e-9)  # 999.999 Nm/s * 1 ms
+
+
+def test_position_plus_effort_in_one_controller(make_hw):
+    hw = make_hw()
+    drv = Driver(hw, POSITION_JOINT_INTERFACE, extra=(EFFORT_JOINT_INTERFACE,))
+    base = drv.start()
+    assert hw.active_mode == "position" and hw.effort_combined
+    assert hw.check_for_conflict([drv.info]) is None
+    for _ in range(300):
+        assert drv.cycle(base, extra_cmds=[np.zeros(7)]) == []
+    hw.read(0, DT)
+    assert np.max(np.abs(hw.robot_state.q - base)) < 1e-6
+
+
+# -- switching -------------------------------------------------------------------------------------
+
+def test_check_for_conflict_uses_franka_rules(make_hw):
+    hw = make_hw()
+    assert hw.check_for_conflict([info("a", POSITION_JOINT_INTERFACE)]) is None
+    partial = info("p", POSITION_JOINT_INTERFACE, joints=JOINT_NAMES[:3])
+    why = hw.check_for_conflict([partial])
+    assert why and "'p'" in why
+    two = hw.check_for_conflict([info("a", POSITION_JOINT_INTERFACE), info("b", VELOCITY_JOINT_INTERFACE)])
+    assert two and "'a'" in two and "'b'" in two
+
+
+def test_starting_a_position_controller_starts_from_the_measured_state(make_hw):
+    hw = make_hw()
+    q = START_POSE.copy()
+    q[1] += 0.1
+    hw.sim.set_state(q)
+    drv = Driver(hw)
+    start = drv.start()
+    np.testing.assert_allclose(start, q, atol=1e-9)  # handle position = measured
+    np.testing.assert_allclose(hw.processor.q_d, q, atol=1e-9)
+    assert drv.finish_cycle(start) == []  # commanding the handle position is no jump
+
+
+# -- configuration -----------------------------------------------------------------------------------
+
+def test_repository_config_loads():
+    cfg = load_sim_config()
+    assert cfg.rate_limiting is True and cfg.cutoff_frequency == 100.0
+    assert cfg.mass_feedforward is True
+    assert len(cfg.stiffness) == 7 and len(cfg.damping) == 7
+    assert not cfg.packet_loss_enabled
+    over = load_sim_config(None, overrides={"rate_limiting": False, "cutoff_frequency": 1000.0})
+    assert over.rate_limiting is False and over.cutoff_frequency == 1000.0
+
+
+def test_config_from_dict():
+    cfg = load_sim_config({"packet_loss": {"rate": 0.1, "burst_start": 5, "burst_length": 3, "seed": 2}})
+    assert cfg.packet_loss_enabled and cfg.packet_loss_burst_start == 5
+    assert load_sim_config({}) == SimConfig()
+
+
+G7 = "[600, 600, 600, 600, 250, 150, 50]"
+
+
+@pytest.mark.parametrize(
+    "text, key, value",
+    [
+        (f"stiffnes: {G7}\n", "stiffnes", "600"),  # unknown key
+        ("stiffness: 600\n", "stiffness", "600"),  # wrong type
+        ("damping: [30, 30, 30]\n", "damping", "[30, 30, 30]"),  # wrong length
+        ("damping: [30, 30, .nan, 30, 10, 10, 5]\n", "damping[2]", "nan"),  # non-finite
+        ("stiffness: [600, -1, 600, 600, 250, 150, 50]\n", "stiffness[1]", "-1"),  # negative gain
+        ("stiffness: [600, '600', 600, 600, 250, 150, 50]\n", "stiffness[1]", "'600'"),
+        ("rate_limiting: 'true'\n", "rate_limiting", "'true'"),
+        ("mass_feedforward: 1\n", "mass_feedforward", "1"),
+        ("cutoff_frequency: -5\n", "cutoff_frequency", "-5"),
+        ("cutoff_frequency: .inf\n", "cutoff_frequency", "inf"),
+        ("packet_loss: {rate: 2}\n", "packet_loss.rate", "2"),
+        ("packet_loss: {burst: 3}\n", "packet_loss.burst", "3"),
+        ("packet_loss: {burst_length: 2.5}\n", "packet_loss.burst_length", "2.5"),
+        ("packet_loss: 0.1\n", "packet_loss", "0.1"),
+    ],
+)
+def test_bad_config_names_file_key_and_value(tmp_path, text, key, value):
+    path = tmp_path / "franka_sim.yaml"
+    path.write_text(text)
+    with pytest.raises(ValueError) as exc:
+        load_sim_config(str(path))
+    msg = str(exc.value)
+    assert str(path) in msg
+    assert repr(key) in msg
+    assert value in msg
+
+
+def test_bad_config_top_level_and_syntax(tmp_path):
+    p = tmp_path / "list.yaml"
+    p.write_text("- 1\n- 2\n")
+    with pytest.raises(ValueError, match="list.yaml"):
+        load_sim_config(str(p))
+    p = tmp_path / "broken.yaml"
+    p.write_text("stiffness: [1, 2\n")
+    with pytest.raises(ValueError, match="broken.yaml"):
+        load_sim_config(str(p))
+    with pytest.raises(OSError):
+        load_sim_config(str(tmp_path / "missing.yaml"))
+    with pytest.raises(ValueError, match="overrides.*cutoff_frequency"):
+        load_sim_config({}, overrides={"cutoff_frequency": "fast"})
+    with pytest.raises(ValueError, match="damping"):
+        SimConfig(damping=(1.0,) * 6)
