@@ -1,49 +1,67 @@
 # Controller instances for the controller manager (loaded by the launch files).
-# Units: parameters ending in _deg / _deg_s are degrees; everything else is SI.
+# Units: parameters ending in _deg / _deg_s are degrees; everything else is SI (rad, rad/s, s).
+# Every controller takes all 7 arm joints (franka_hw: all or none); parameters are read once
+# at load and a bad value refuses the load, naming the parameter.
 franka_state_controller:
   type: franka_robot_controllers/FrankaStateController
   arm_id: panda
   joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
+  # /joint_states and /franka_state_controller/franka_states, Hz (0, 1000].
   publish_rate: 30.0
 
 joint_position_example_controller_pi:
   type: franka_robot_controllers/JointPositionExampleController
   joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
-  # Refuse to start unless every joint is within 0.1 rad of the start pose.
+  # Refuse to start unless every joint is within 0.1 rad of the start pose
+  # (0, -45, 0, -135, 0, 90, 45 deg).
   safety_check: true
 
+# The position controllers below take sensor_msgs/JointState on command_topic: position = goal
+# (rad), velocity = speed (rad/s; empty: 1 deg/s), any subset of joints in any order.  Progress
+# is published on /<controller>/status (JointGoalStatus) on change and at status_rate.
 joint_position_constant_velocity_controller_pi:
   type: franka_robot_controllers/JointPositionConstantVelocityController
   joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
   command_topic: /franka_robot/teleop_cmd
-  # The paper's arrival check (0.001 rad ~ 0.057 deg).
+  # The paper's arrival check (0.001 rad ~ 0.057 deg).  A joint whose step speed*period is
+  # wider than 2*goal_tolerance can step over the window and oscillate, as in the paper.
   goal_tolerance: 0.001
+  status_rate: 10.0
 
 joint_position_controller_pi:
   type: franka_robot_controllers/JointPositionController
   joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
   command_topic: /franka_robot/teleop_cmd
-  # Acceleration = FCI ddq_max / acceleration_divider (the paper's d = 15).
+  # Acceleration = FCI ddq_max / acceleration_divider (the paper's d = 15); at least 4, so the
+  # jerk the FCI sees at a phase change stays under its limit.
   acceleration_divider: 15.0
-  # true: all joints of a goal arrive together.
+  # true: all joints of a goal arrive together (their speeds and accelerations are scaled to
+  # the slowest joint's duration).
   synchronize: false
   # goal_reached once the measured position is this close (rad; 0.05 deg).
   goal_tolerance: 0.000872665
+  status_rate: 10.0
 
 joint_velocity_controller_pi:
   type: franka_robot_controllers/JointVelocityController
   joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
+  # sensor_msgs/JointState: velocity = rad/s, position = duration (s, as the paper's §33).
+  # The ramp-down starts duration seconds after arrival: the motion lasts ~duration + |v|/a.
   command_topic: /franka_robot/teleop_cmd
-  # Ramp acceleration = FCI ddq_max / acceleration_divider.
+  # Ramp acceleration = FCI ddq_max / acceleration_divider (at least 4).
   acceleration_divider: 15.0
+  # Joints are braked to stop this far (rad) inside the FCI position limits.
+  position_limit_margin: 0.03
 
 joint_position_jerk_limited_controller_pi:
   type: franka_robot_controllers/JointPositionJerkLimitedController
   joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
   command_topic: /franka_robot/teleop_cmd
-  # Fraction of the FCI velocity, acceleration and jerk limits, in (0, 1].
+  # Fraction of the FCI velocity, acceleration and jerk limits, in (0, 1] (already kept
+  # slightly below the FCI limits; the speed in a command caps each joint further).
   speed_factor: 1.0
   goal_tolerance: 0.000872665
+  status_rate: 10.0
 
 # Forward-command controllers: <name>/command (std_msgs/Float64MultiArray, 7 values) goes to the
 # joints unchanged, as setCommand; only the FCI layer (rate limiter, reflexes) stands between.
