@@ -8,6 +8,7 @@ import unittest
 
 import rospy
 import rostest
+
 from franka_robot_controller_pi.srv import (
     ListControllers,
     LoadController,
@@ -15,6 +16,7 @@ from franka_robot_controller_pi.srv import (
     SwitchController,
     UnloadController,
 )
+
 from rostest_util import cm_proxy, controller_states, wait_until
 
 TRAP = "joint_position_controller_pi"

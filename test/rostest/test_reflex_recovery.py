@@ -6,12 +6,13 @@ import unittest
 import actionlib
 import rospy
 import rostest
-from franka_robot_controller_pi.msg import ErrorRecoveryAction, ErrorRecoveryGoal, FrankaState
-from franka_robot_controller_pi.srv import ListControllers, LoadController, SwitchController
-from rostest_util import Latest, cm_proxy, controller_states, wait_until
 from std_msgs.msg import Float64MultiArray
 
 from franka_robot_controller_pi.limits import FCI_LIMITS
+from franka_robot_controller_pi.msg import ErrorRecoveryAction, ErrorRecoveryGoal, FrankaState
+from franka_robot_controller_pi.srv import ListControllers, LoadController, SwitchController
+
+from rostest_util import Latest, cm_proxy, controller_states, wait_until
 
 CTRL = "joint_group_position_controller"
 

@@ -5,12 +5,13 @@ import unittest
 
 import rospy
 import rostest
-from franka_robot_controller_pi.msg import FrankaState
-from franka_robot_controller_pi.srv import ListControllers, ListControllerTypes
-from rostest_util import Latest, cm_proxy, controller_states, wait_until
 from sensor_msgs.msg import JointState
 
 from franka_robot_controller_pi.limits import JOINT_NAMES, START_POSE
+from franka_robot_controller_pi.msg import FrankaState
+from franka_robot_controller_pi.srv import ListControllers, ListControllerTypes
+
+from rostest_util import Latest, cm_proxy, controller_states, wait_until
 
 
 class SimNodeTest(unittest.TestCase):

@@ -7,10 +7,12 @@ import unittest
 
 import rospy
 import rostest
+from sensor_msgs.msg import JointState
+
 from franka_robot_controller_pi.msg import FrankaState
 from franka_robot_controller_pi.srv import ListControllers, LoadController, SwitchController
+
 from rostest_util import Latest, cm_proxy, controller_states, wait_until
-from sensor_msgs.msg import JointState
 
 TRAP = "joint_position_controller_pi"
 VEL = "joint_velocity_controller_pi"

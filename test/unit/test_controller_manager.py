@@ -8,7 +8,6 @@ import time
 
 import numpy as np
 import pytest
-from cm_test_controllers import PLUGIN_XML, LoopThread
 
 from franka_robot_controller_pi.controller_interface import ControllerState
 from franka_robot_controller_pi.controller_manager import (
@@ -33,6 +32,8 @@ from franka_robot_controller_pi.hardware_interface import (
 from franka_robot_controller_pi.limits import JOINT_NAMES, START_POSE
 from franka_robot_controller_pi.node_handle import FakeNodeHandle
 from franka_robot_controller_pi.plugins import PluginRegistry
+
+from cm_test_controllers import PLUGIN_XML, LoopThread
 
 LOGGER = "franka_robot_controller_pi.controller_manager"
 DT = 0.001

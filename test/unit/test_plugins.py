@@ -9,7 +9,6 @@ import sys
 import textwrap
 
 import pytest
-from cm_test_controllers import PLUGIN_XML
 
 from franka_robot_controller_pi.controller_interface import ControllerBase
 from franka_robot_controller_pi.plugins import (
@@ -19,6 +18,8 @@ from franka_robot_controller_pi.plugins import (
     exported_plugin_files,
     parse_plugin_xml,
 )
+
+from cm_test_controllers import PLUGIN_XML
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 

@@ -10,7 +10,6 @@ import threading
 import time
 
 import pytest
-from cm_test_controllers import PLUGIN_XML, LoopThread
 
 from franka_robot_controller_pi import cm_cli, spawner
 from franka_robot_controller_pi.cm_cli import (
@@ -27,6 +26,8 @@ from franka_robot_controller_pi.fake_hw import FakeRobotHW
 from franka_robot_controller_pi.node_handle import FakeNodeHandle
 from franka_robot_controller_pi.plugins import PluginRegistry
 from franka_robot_controller_pi.spawner import Spawner, parse_args, run, wait_for_true
+
+from cm_test_controllers import PLUGIN_XML, LoopThread
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SPAWN_LOG = "franka_robot_controller_pi.spawner"
