@@ -1,0 +1,371 @@
+"""Shared plumbing of the controllers: parameters, the command subscriber, the status topic
+and a background publisher, so that ``update()`` never blocks, logs or reads parameters.
+
+* Parameters are read once in ``init`` and validated; a bad value raises ControllerError
+  naming the parameter and the value.
+* Commands (sensor_msgs/JointState) are parsed in the subscriber thread
+  (:mod:`..joint_command`); a rejected message is one log line and changes nothing.  Accepted
+  commands are merged into a :class:`CommandTable` and the snapshot goes to the loop through a
+  :class:`RealtimeBuffer`.
+* Publishing: ``update()`` hands a snapshot to a :class:`BackgroundPublisher`, whose thread
+  builds and publishes the message; the thread starts in ``starting`` and stops in
+  ``stopping``/``aborting``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import math
+import threading
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..controller_interface import ControllerBase, ControllerError
+from ..joint_command import CommandError, CommandTable
+from ..limits import FCI_LIMITS, JOINT_NAMES, NUM_JOINTS
+from ..realtime_buffer import RealtimeBuffer
+
+LOGGER = logging.getLogger("franka_robot_controller_pi.controllers")
+
+DEFAULT_COMMAND_TOPIC = "/franka_robot/teleop_cmd"
+#: Longest period the motion generators integrate in one cycle (s); a longer gap (a paused
+#: simulation) is not turned into a jump of the command.
+MAX_PERIOD = 0.01
+_MISSING = object()
+
+
+# ---------------------------------------------------------------------------------------------
+# Parameters
+# ---------------------------------------------------------------------------------------------
+
+
+def _bad(nh, name: str, value, why: str) -> ControllerError:
+    return ControllerError(f"parameter {nh.resolve(name)} = {value!r}: {why}")
+
+
+def param_float(nh, name: str, default: float, lo: float, hi: float, lo_open: bool = True) -> float:
+    """A finite number in (lo, hi] (or [lo, hi] with ``lo_open=False``)."""
+    value = nh.get_param(name, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _bad(nh, name, value, "must be a number")
+    x = float(value)
+    low_ok = x > lo if lo_open else x >= lo
+    if not (math.isfinite(x) and low_ok and x <= hi):
+        raise _bad(nh, name, value, f"must be in {'(' if lo_open else '['}{lo}, {hi}]")
+    return x
+
+
+def param_bool(nh, name: str, default: bool) -> bool:
+    value = nh.get_param(name, default)
+    if not isinstance(value, bool):
+        raise _bad(nh, name, value, "must be true or false")
+    return value
+
+
+def param_str(nh, name: str, default: str) -> str:
+    value = nh.get_param(name, default)
+    if not isinstance(value, str) or not value.strip() or any(c.isspace() for c in value):
+        raise _bad(nh, name, value, "must be a non-empty name without spaces")
+    return value
+
+
+def param_joint_names(nh) -> list:
+    """``joint_names``: exactly panda_joint1..7 (any order); returned in canonical order."""
+    value = nh.get_param("joint_names", _MISSING)
+    if value is _MISSING:
+        raise ControllerError(f"parameter {nh.resolve('joint_names')} is not set; expected {list(JOINT_NAMES)}")
+    if not isinstance(value, (list, tuple)) or not all(isinstance(n, str) for n in value):
+        raise _bad(nh, "joint_names", value, "must be a list of joint names")
+    if len(value) != NUM_JOINTS or set(value) != set(JOINT_NAMES):
+        raise _bad(nh, "joint_names", value, f"must be exactly the {NUM_JOINTS} arm joints {list(JOINT_NAMES)}")
+    return list(JOINT_NAMES)
+
+
+def sanitize_period(period: float) -> float:
+    """period in [0, MAX_PERIOD]; NaN/inf/negative -> 0."""
+    if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0.0):
+        return 0.0
+    return min(float(period), MAX_PERIOD)
+
+
+def load_message(name: str):
+    """The generated message class ``franka_robot_controller_pi.msg.<name>``, or None when the
+    catkin devel space is not on the path (unit tests); then the topic is not advertised."""
+    try:
+        module = importlib.import_module("franka_robot_controller_pi.msg")
+        return getattr(module, name)
+    except (ImportError, AttributeError):
+        return None
+
+
+def ros_time(seconds: float):
+    """A genpy/rospy Time for ``seconds`` (clamped at 0)."""
+    import genpy
+
+    return genpy.Time.from_sec(max(float(seconds), 0.0))
+
+
+# ---------------------------------------------------------------------------------------------
+# Background publishing
+# ---------------------------------------------------------------------------------------------
+
+
+class BackgroundPublisher:
+    """Publishes snapshots from a worker thread; ``submit`` never waits for the publisher.
+
+    ``submit`` stores the snapshot in a one-slot RealtimeBuffer (the newest wins) and sets an
+    event; the thread takes it, calls ``publish(snapshot)`` and goes back to waiting.
+    """
+
+    def __init__(self, publish: Callable, name: str):
+        self._publish = publish
+        self._name = name
+        self._buffer = RealtimeBuffer()
+        self._event = threading.Event()
+        self._stop: Optional[threading.Event] = None
+        self._thread: Optional[threading.Thread] = None
+        self._submitted = 0
+        self._done = 0
+        self._failures = 0
+
+    def start(self) -> None:
+        if self._thread is not None and self._thread.is_alive() and self._stop is not None and not self._stop.is_set():
+            return
+        self._buffer.clear()
+        self._stop = threading.Event()
+        self._done = self._submitted
+        self._thread = threading.Thread(target=self._run, args=(self._stop,), name=self._name, daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Ask the thread to exit (does not wait: stopping() runs in the control loop)."""
+        if self._stop is not None:
+            self._stop.set()
+        self._event.set()
+
+    def submit(self, snapshot) -> None:
+        self._submitted += 1
+        self._buffer.write((self._submitted, snapshot))
+        self._event.set()
+
+    def _run(self, stop: threading.Event) -> None:
+        while not stop.is_set():
+            self._event.wait(0.2)
+            self._event.clear()
+            if stop.is_set():
+                break
+            item = self._buffer.take()
+            if item is None:
+                continue
+            seq, snapshot = item
+            try:
+                self._publish(snapshot)
+            except Exception as exc:  # noqa: BLE001 - the loop must survive a bad publish
+                self._failures += 1
+                if self._failures == 1 or self._failures % 1000 == 0:
+                    LOGGER.error("%s: publishing failed (%d times): %s", self._name, self._failures, exc)
+            self._done = seq
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def flush(self, timeout: float = 2.0) -> bool:
+        """Wait until every submitted snapshot was published or superseded (tests, shutdown)."""
+        deadline = _time.monotonic() + timeout
+        while self._done < self._submitted:
+            if not self.running or _time.monotonic() > deadline:
+                return False
+            _time.sleep(0.0005)
+        return True
+
+
+# ---------------------------------------------------------------------------------------------
+# Status of the position controllers
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GoalStatus:
+    """What ``<controller>/status`` reports (JointGoalStatus), also kept as ``controller.status``."""
+
+    stamp: float
+    goal: np.ndarray
+    commanded: np.ndarray
+    measured: np.ndarray
+    active: bool
+    goal_reached: bool
+    goal_seq: int
+
+
+def _status_message_builder(msg_cls, controller: str) -> Callable:
+    names = list(JOINT_NAMES)
+
+    def build(st: GoalStatus):
+        msg = msg_cls()
+        msg.header.stamp = ros_time(st.stamp)
+        msg.controller = controller
+        msg.name = names
+        msg.goal = [float(x) for x in st.goal]
+        msg.commanded = [float(x) for x in st.commanded]
+        msg.measured = [float(x) for x in st.measured]
+        msg.active = bool(st.active)
+        msg.goal_reached = bool(st.goal_reached)
+        msg.goal_seq = int(st.goal_seq) % (1 << 32)
+        return msg
+
+    return build
+
+
+# ---------------------------------------------------------------------------------------------
+# Controllers driven by a JointState command topic
+# ---------------------------------------------------------------------------------------------
+
+
+class TopicCommandController(ControllerBase):
+    """Base of the controllers commanded on ``command_topic``.
+
+    Subclasses set ``command_interface`` and ``parse`` (a function msg, limits -> goal),
+    implement ``_init_motion(controller_nh)``, ``_start_motion(q)``, ``_apply(snapshot,
+    joints)`` and ``_command(q, period)``, and call ``_init_topic_controller`` from ``init``.
+    """
+
+    command_interface: type = None
+    parse: Callable = None
+    limits = FCI_LIMITS
+
+    def __init__(self):
+        super().__init__()
+        self.handles: list = []
+        self.command_topic = DEFAULT_COMMAND_TOPIC
+        self._running = False
+        self._table = CommandTable()
+        self._commands = RealtimeBuffer()
+        self._applied = np.zeros(NUM_JOINTS, dtype=np.int64)
+        self.goal_seq = 0
+        self.rejected = 0  # messages rejected so far (tests, diagnostics)
+        self.last_rejection: Optional[str] = None
+        self._q = np.zeros(NUM_JOINTS)
+        self._subscriber = None
+
+    # -- init ---------------------------------------------------------------------------------
+    def _init_topic_controller(self, robot_hw, root_nh, controller_nh) -> None:
+        iface = self.require(robot_hw, self.command_interface)
+        names = param_joint_names(controller_nh)
+        self.handles = [iface.get_handle(n) for n in names]
+        self.command_topic = param_str(controller_nh, "command_topic", DEFAULT_COMMAND_TOPIC)
+        self._init_motion(controller_nh)
+        from sensor_msgs.msg import JointState
+
+        self._subscriber = root_nh.subscribe(self.command_topic, JointState, self._on_command, queue_size=10)
+
+    # -- subscriber thread --------------------------------------------------------------------
+    def _on_command(self, msg) -> None:
+        label = self.name or type(self).__name__
+        if not self._running:
+            LOGGER.debug("%s: not running, command on %s ignored", label, self.command_topic)
+            return
+        try:
+            goal = type(self).parse(msg, self.limits)
+        except CommandError as exc:
+            self.rejected += 1
+            self.last_rejection = str(exc)
+            LOGGER.warning("%s: rejected command on %s: %s", label, self.command_topic, exc)
+            return
+        self._commands.write(self._merge(goal))
+
+    def _merge(self, goal):
+        return self._table.merge(goal.joints, *self._goal_values(goal))
+
+    def _goal_values(self, goal) -> tuple:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    # -- loop ---------------------------------------------------------------------------------
+    def _read_positions(self) -> np.ndarray:
+        q = self._q
+        for i, h in enumerate(self.handles):
+            q[i] = h.get_position()
+        return q
+
+    def _take_commands(self) -> None:
+        snap = self._commands.take()
+        if snap is None:
+            return
+        joints = snap.changed(self._applied)
+        self._applied = np.array(snap.joint_seq)
+        self.goal_seq = snap.seq
+        if joints.size:
+            self._apply(snap, joints)
+
+    def _begin(self) -> None:
+        """Forget commands that arrived before this start; accept new ones."""
+        pending = self._commands.peek()
+        self._commands.clear()
+        if pending is not None:
+            self._applied = np.array(pending.joint_seq)
+            self.goal_seq = pending.seq
+        self._running = True
+
+    def _end(self) -> None:
+        self._running = False
+
+
+class PositionGoalController(TopicCommandController):
+    """A position controller with goals from the topic and status on ``<name>/status``."""
+
+    def __init__(self):
+        super().__init__()
+        self.goal_tolerance = 0.0
+        self.status_rate = 10.0
+        self.status: Optional[GoalStatus] = None
+        self.status_publisher: Optional[BackgroundPublisher] = None
+        self._status_pub = None
+        self._status_build = None
+        self._next_status = 0.0
+        self._last_flags = None
+
+    def _goal_values(self, goal) -> tuple:
+        return goal.positions, goal.speeds
+
+    def _init_status(self, controller_nh, default_tolerance: float) -> None:
+        self.goal_tolerance = param_float(controller_nh, "goal_tolerance", default_tolerance, 0.0, 0.1)
+        self.status_rate = param_float(controller_nh, "status_rate", 10.0, 0.0, 1000.0)
+        msg_cls = load_message("JointGoalStatus")
+        if msg_cls is not None:
+            self._status_pub = controller_nh.advertise("status", msg_cls, queue_size=10)
+            self._status_build = _status_message_builder(msg_cls, self.name)
+        self.status_publisher = BackgroundPublisher(self._publish_status, f"{self.name or 'controller'}_status")
+
+    def _publish_status(self, st: GoalStatus) -> None:
+        if self._status_pub is not None:
+            self._status_pub.publish(self._status_build(st))
+
+    def _start_status(self, time: float) -> None:
+        self._next_status = time
+        self._last_flags = None
+        self.status_publisher.start()
+
+    def _report(self, time: float, goal, commanded, measured, active: bool, reached: bool) -> None:
+        st = GoalStatus(float(time), goal.copy(), commanded.copy(), measured.copy(), active, reached, self.goal_seq)
+        self.status = st
+        flags = (active, reached, self.goal_seq)
+        if flags != self._last_flags or time >= self._next_status:
+            self._last_flags = flags
+            self._next_status = time + 1.0 / self.status_rate
+            self.status_publisher.submit(st)
+
+    def within_tolerance(self, goal, measured) -> bool:
+        return bool(np.all(np.abs(goal - measured) <= self.goal_tolerance))
+
+    def stopping(self, time: float) -> None:
+        self._end()
+        if self.status_publisher is not None:
+            self.status_publisher.stop()
+
+    def aborting(self, time: float) -> None:
+        self.stopping(time)

@@ -1,0 +1,156 @@
+"""FrankaStateController: publishes the robot state, as franka_state_controller.
+
+* ``/joint_states`` (sensor_msgs/JointState): name, position, velocity, effort of the 7 arm
+  joints, from the JointStateInterface.
+* ``/franka_state_controller/franka_states`` (franka_robot_controller_pi/FrankaState, when the
+  generated message is available): the FrankaStateInterface's robot state; O_T_EE is 4x4
+  column-major; current_errors / last_motion_errors as Errors messages.
+
+Claims nothing.  Publishes at ``publish_rate`` (Hz, default 30) of the controller's time:
+update() copies a snapshot every 1/publish_rate s and hands it to a background thread (through
+a RealtimeBuffer) that builds and publishes the messages, so update() never blocks.  The
+thread starts in starting() and stops in stopping().  Header stamps are the ``time`` passed to
+update().
+
+Parameters: joint_names (the 7 arm joints), arm_id (panda: state resource <arm_id>_robot),
+publish_rate (Hz, (0, 1000]).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..controller_interface import ControllerBase, ControllerError
+from ..errors import ERROR_NAMES
+from ..hardware_interface import FrankaStateInterface, HardwareInterfaceError, JointStateInterface
+from .base import BackgroundPublisher, load_message, param_float, param_joint_names, param_str, ros_time
+
+JOINT_STATES_TOPIC = "/joint_states"
+FRANKA_STATES_TOPIC = "franka_states"  # relative to the controller's namespace
+
+_STATE_ARRAYS = (
+    "q", "q_d", "dq", "dq_d", "ddq_d", "tau_J", "tau_J_d", "dtau_J", "tau_ext_hat_filtered",
+    "O_F_ext_hat_K", "joint_contact", "joint_collision",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class StateSnapshot:
+    stamp: float
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+    robot: Optional[dict]  # copied RobotState fields, or None without a FrankaStateInterface
+
+
+def _copy_robot_state(rs) -> dict:
+    out = {name: np.array(getattr(rs, name), dtype=float) for name in _STATE_ARRAYS}
+    out["O_T_EE"] = np.array(rs.O_T_EE, dtype=float)
+    out["time"] = float(rs.time)
+    out["control_command_success_rate"] = float(rs.control_command_success_rate)
+    out["robot_mode"] = int(rs.robot_mode)
+    out["current_errors"] = rs.current_errors
+    out["last_motion_errors"] = rs.last_motion_errors
+    return out
+
+
+class FrankaStateController(ControllerBase):
+    interfaces = (JointStateInterface, FrankaStateInterface)
+    optional_interfaces = (FrankaStateInterface,)
+
+    def __init__(self):
+        super().__init__()
+        self.joint_names: list = []
+        self.handles: list = []
+        self.state_handle = None
+        self.publish_rate = 30.0
+        self.publisher: Optional[BackgroundPublisher] = None
+        self.published_count = 0  # snapshots handed to the publisher (tests, diagnostics)
+        self._next = 0.0
+        self._pub_joints = None
+        self._pub_franka = None
+        self._franka_cls = None
+        self._errors_cls = None
+
+    def init(self, robot_hw, root_nh, controller_nh) -> None:
+        self.joint_names = param_joint_names(controller_nh)
+        arm_id = param_str(controller_nh, "arm_id", "panda")
+        self.publish_rate = param_float(controller_nh, "publish_rate", 30.0, 0.0, 1000.0)
+        js = self.require(robot_hw, JointStateInterface)
+        self.handles = [js.get_handle(n) for n in self.joint_names]
+        fs = robot_hw.get(FrankaStateInterface)
+        if fs is not None:
+            try:
+                self.state_handle = fs.get_handle(f"{arm_id}_robot")
+            except HardwareInterfaceError as exc:
+                raise ControllerError(f"parameter {controller_nh.resolve('arm_id')} = {arm_id!r}: {exc}") from None
+        from sensor_msgs.msg import JointState
+
+        self._pub_joints = root_nh.advertise(JOINT_STATES_TOPIC, JointState, queue_size=1)
+        self._joint_state_cls = JointState
+        self._franka_cls = load_message("FrankaState")
+        self._errors_cls = load_message("Errors")
+        if self._franka_cls is not None and self.state_handle is not None:
+            self._pub_franka = controller_nh.advertise(FRANKA_STATES_TOPIC, self._franka_cls, queue_size=1)
+        self.publisher = BackgroundPublisher(self._publish, f"{self.name or 'franka_state_controller'}_publisher")
+
+    def starting(self, time: float) -> None:
+        self._next = time
+        self.publisher.start()
+
+    def update(self, time: float, period: float) -> None:
+        if time < self._next:
+            return
+        step = 1.0 / self.publish_rate
+        self._next += step
+        if self._next <= time:  # fell behind (or first cycle): no burst, keep the rate
+            self._next = time + step
+        pos = np.array([h.get_position() for h in self.handles])
+        vel = np.array([h.get_velocity() for h in self.handles])
+        eff = np.array([h.get_effort() for h in self.handles])
+        robot = None if self.state_handle is None else _copy_robot_state(self.state_handle.get_robot_state())
+        self.published_count += 1
+        self.publisher.submit(StateSnapshot(float(time), pos, vel, eff, robot))
+
+    def stopping(self, time: float) -> None:
+        if self.publisher is not None:
+            self.publisher.stop()
+
+    def aborting(self, time: float) -> None:
+        self.stopping(time)
+
+    # -- publisher thread -------------------------------------------------------------------------
+    def _publish(self, snap: StateSnapshot) -> None:
+        stamp = ros_time(snap.stamp)
+        js = self._joint_state_cls()
+        js.header.stamp = stamp
+        js.name = list(self.joint_names)
+        js.position = snap.position.tolist()
+        js.velocity = snap.velocity.tolist()
+        js.effort = snap.effort.tolist()
+        self._pub_joints.publish(js)
+        if self._pub_franka is not None and snap.robot is not None:
+            self._pub_franka.publish(self._franka_message(snap.robot, stamp))
+
+    def _errors_message(self, errors):
+        msg = self._errors_cls()
+        active = errors.active if errors is not None else frozenset()
+        for name in ERROR_NAMES:
+            setattr(msg, name, name in active)
+        return msg
+
+    def _franka_message(self, rs: dict, stamp):
+        msg = self._franka_cls()
+        msg.header.stamp = stamp
+        for name in _STATE_ARRAYS:
+            setattr(msg, name, rs[name].tolist())
+        msg.O_T_EE = rs["O_T_EE"].reshape(4, 4).flatten(order="F").tolist()
+        msg.time = rs["time"]
+        msg.control_command_success_rate = rs["control_command_success_rate"]
+        msg.robot_mode = rs["robot_mode"]
+        msg.current_errors = self._errors_message(rs["current_errors"])
+        msg.last_motion_errors = self._errors_message(rs["last_motion_errors"])
+        return msg

@@ -1,0 +1,238 @@
+"""Validation of JointState commands: table-driven cases and a fuzz test."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import find, given, settings
+from hypothesis import strategies as st
+from sensor_msgs.msg import JointState
+
+from franka_robot_controller_pi.joint_command import (
+    DEFAULT_SPEED,
+    MAX_DURATION,
+    CommandError,
+    CommandTable,
+    parse_position_command,
+    parse_velocity_command,
+)
+from franka_robot_controller_pi.limits import FCI_LIMITS, JOINT_NAMES
+
+J = JOINT_NAMES
+
+
+def js(name=(), position=(), velocity=(), effort=()):
+    return JointState(name=list(name), position=list(position), velocity=list(velocity), effort=list(effort))
+
+
+# -- position commands ------------------------------------------------------------------------
+
+VALID_POSITION = [
+    ("all joints", js(J, [0, -0.5, 0, -2, 0, 1.5, 0.7], [0.1] * 7)),
+    ("subset any order", js([J[3], J[0]], [-1.0, 0.5], [0.2, 0.3])),
+    ("empty velocity: 1 deg/s", js([J[1]], [0.2])),
+    ("at the limits", js([J[3], J[5]], [FCI_LIMITS.q_min[3], FCI_LIMITS.q_max[5]], [2.175, 2.61])),
+    ("effort ignored", js([J[0]], [0.1], [0.1], [1, 2, 3])),
+    ("tuples and numpy numbers", JointState(name=(J[2],), position=(np.float32(0.25),), velocity=(np.int64(1),))),
+]
+
+
+@pytest.mark.parametrize("label,msg", VALID_POSITION, ids=[c[0] for c in VALID_POSITION])
+def test_valid_position_commands(label, msg):
+    goal = parse_position_command(msg)
+    assert goal.names == tuple(msg.name)
+    assert goal.joints == tuple(J.index(n) for n in msg.name)
+    assert np.allclose(goal.positions, msg.position)
+    if msg.velocity:
+        assert np.allclose(goal.speeds, msg.velocity)
+        assert goal.speed_given
+    else:
+        assert np.all(goal.speeds == DEFAULT_SPEED) and DEFAULT_SPEED == pytest.approx(math.pi / 180)
+        assert not goal.speed_given
+    assert not goal.positions.flags.writeable
+
+
+INVALID_POSITION = [
+    ("empty names", js([], [], []), "name is empty"),
+    ("unknown joint", js(["panda_joint8"], [0.0]), "unknown joint 'panda_joint8'"),
+    ("unknown finger", js(["panda_finger_joint1"], [0.0]), "unknown joint"),
+    ("duplicate", js([J[0], J[0]], [0.0, 0.1]), "named twice"),
+    ("empty name string", js([""], [0.0]), "name[0] is empty"),
+    ("non-string name", JointState(name=[3], position=[0.0]), "not a string"),
+    ("position missing", js([J[0]], []), "position has 0 entries but name has 1"),
+    ("position too long", js([J[0]], [0.0, 0.1]), "position has 2 entries"),
+    ("velocity length", js([J[0], J[1]], [0.0, 0.1], [0.1]), "velocity has 1 entries but name has 2"),
+    ("NaN goal", js([J[0]], [float("nan")]), "panda_joint1 goal is nan"),
+    ("inf goal", js([J[0]], [float("inf")]), "panda_joint1 goal is inf"),
+    ("goal above limit", js([J[0]], [2.9]), "outside its limits"),
+    ("J4 goal 0 (outside)", js([J[3]], [0.0]), "panda_joint4 goal 0 rad is outside"),
+    ("J4 just below q_min", js([J[3]], [-3.0719]), "panda_joint4 goal -3.0719 rad is outside"),
+    ("J2 just below q_min", js([J[1]], [-1.7629]), "outside its limits [-1.7628, 1.7628]"),
+    ("J6 just below q_min", js([J[5]], [-0.02]), "outside its limits [-0.0175, 3.7525]"),
+    ("J4 paper typo limit", js([J[3]], [-3.05]), None),  # inside FCI [-3.0718, ...]: valid
+    ("degrees by mistake", js([J[0]], [45.0]), "outside its limits"),
+    ("zero speed", js([J[0]], [0.0], [0.0]), "speed 0 rad/s is not in (0, 2.175]"),
+    ("negative speed", js([J[0]], [0.0], [-0.1]), "is not in (0"),
+    ("speed above dq_max", js([J[4]], [0.0], [2.7]), "is not in (0, 2.61]"),
+    ("NaN speed", js([J[0]], [0.0], [float("nan")]), "speed is nan"),
+    ("string position", JointState(name=[J[0]], position=["0.1"]), "position[0] is not a number"),
+    ("bool position", JointState(name=[J[0]], position=[True]), "not a number"),
+    ("name not a list", JointState(name="panda_joint1", position=[0.0]), "name must be an array"),
+]
+
+
+@pytest.mark.parametrize("label,msg,needle", INVALID_POSITION, ids=[c[0] for c in INVALID_POSITION])
+def test_invalid_position_commands(label, msg, needle):
+    if needle is None:
+        parse_position_command(msg)
+        return
+    with pytest.raises(CommandError) as exc:
+        parse_position_command(msg)
+    assert needle in str(exc.value)
+    assert isinstance(exc.value, ValueError)
+
+
+def test_all_problems_named_in_one_message():
+    msg = js([J[0], J[1]], [9.0, float("nan")], [0.1, 5.0])
+    with pytest.raises(CommandError) as exc:
+        parse_position_command(msg)
+    text = str(exc.value)
+    assert "panda_joint1 goal 9" in text and "panda_joint2 goal is nan" in text and "panda_joint2 speed 5" in text
+
+
+def test_message_without_fields():
+    with pytest.raises(CommandError, match="no 'name' field"):
+        parse_position_command(object())
+
+
+# -- velocity commands ----------------------------------------------------------------------------
+
+VALID_VELOCITY = [
+    ("one joint", js([J[0]], [2.0], [0.1])),
+    ("negative velocity", js([J[6]], [0.5], [-2.61])),
+    ("zero velocity stops", js([J[2]], [1.0], [0.0])),
+    ("max duration", js([J[1]], [MAX_DURATION], [0.1])),
+    ("subset any order", js([J[5], J[1]], [1.0, 3.0], [0.2, -0.2])),
+]
+
+
+@pytest.mark.parametrize("label,msg", VALID_VELOCITY, ids=[c[0] for c in VALID_VELOCITY])
+def test_valid_velocity_commands(label, msg):
+    goal = parse_velocity_command(msg)
+    assert goal.joints == tuple(J.index(n) for n in msg.name)
+    assert np.allclose(goal.velocities, msg.velocity)
+    assert np.allclose(goal.durations, msg.position)
+
+
+INVALID_VELOCITY = [
+    ("no velocity", js([J[0]], [1.0]), "velocity is empty"),
+    ("no duration", js([J[0]], [], [0.1]), "position (the durations) has 0 entries"),
+    ("zero duration", js([J[0]], [0.0], [0.1]), "duration 0 s is not in (0, 300"),
+    ("negative duration", js([J[0]], [-1.0], [0.1]), "duration -1 s"),
+    ("too long", js([J[0]], [MAX_DURATION + 1], [0.1]), "is not in (0, 300"),
+    ("inf duration", js([J[0]], [float("inf")], [0.1]), "duration is inf"),
+    ("too fast", js([J[0]], [1.0], [2.2]), "exceeds its limit 2.175"),
+    ("too fast negative", js([J[5]], [1.0], [-2.7]), "exceeds its limit 2.61"),
+    ("NaN velocity", js([J[0]], [1.0], [float("nan")]), "velocity is nan"),
+    ("unknown", js(["joint1"], [1.0], [0.1]), "unknown joint"),
+    ("duplicate", js([J[1], J[1]], [1.0, 1.0], [0.1, 0.1]), "named twice"),
+    ("length", js([J[1], J[2]], [1.0], [0.1, 0.1]), "has 1 entries but name has 2"),
+]
+
+
+@pytest.mark.parametrize("label,msg,needle", INVALID_VELOCITY, ids=[c[0] for c in INVALID_VELOCITY])
+def test_invalid_velocity_commands(label, msg, needle):
+    with pytest.raises(CommandError) as exc:
+        parse_velocity_command(msg)
+    assert needle in str(exc.value)
+
+
+# -- command table ------------------------------------------------------------------------------
+
+
+def test_command_table_merges_subsets():
+    table = CommandTable()
+    s1 = table.merge_position(parse_position_command(js([J[0], J[1]], [0.1, 0.2], [0.3, 0.4])))
+    s2 = table.merge_position(parse_position_command(js([J[1], J[2]], [0.5, 0.6])))
+    assert s1.seq == 1 and s2.seq == 2
+    assert s2.first[:3].tolist() == [0.1, 0.5, 0.6]
+    assert s2.second[0] == 0.3 and s2.second[1] == DEFAULT_SPEED
+    applied = np.zeros(7, dtype=int)
+    assert s2.changed(applied).tolist() == [0, 1, 2]
+    assert s2.changed(np.array(s1.joint_seq)).tolist() == [1, 2]
+    assert s1.joint_seq.tolist() == [1, 1, 0, 0, 0, 0, 0]  # snapshots are immutable copies
+    with pytest.raises(ValueError):
+        s2.first[0] = 1.0
+
+
+# -- fuzz ---------------------------------------------------------------------------------------
+
+names_st = st.one_of(
+    st.lists(st.sampled_from(J), unique=True, min_size=1, max_size=7),
+    st.lists(
+        st.one_of(st.sampled_from(J), st.text(max_size=12), st.sampled_from(["", "panda_joint0", "panda_joint8"])),
+        max_size=9,
+    ),
+)
+number_st = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(-4, 4),
+    st.floats(0, 3),
+    st.integers(-10, 10),
+)
+value_st = st.one_of(number_st, number_st, number_st, st.text(max_size=3), st.none(), st.booleans())
+array_st = st.lists(value_st, max_size=9)
+
+
+@st.composite
+def messages(draw):
+    names = draw(names_st)
+    # often make the lengths agree, so the value checks are reached
+    n = len(names)
+    same = st.lists(number_st, min_size=n, max_size=n)
+    position = draw(st.one_of(same, array_st))
+    velocity = draw(st.one_of(same, st.just([]), array_st))
+    return JointState(name=names, position=position, velocity=velocity)
+
+
+@settings(max_examples=500, deadline=None)
+@given(messages())
+def test_fuzz_position_commands(msg):
+    try:
+        goal = parse_position_command(msg)
+    except CommandError:
+        return
+    idx = list(goal.joints)
+    assert len(set(idx)) == len(idx) == len(msg.name) > 0
+    assert np.all(np.isfinite(goal.positions)) and np.all(np.isfinite(goal.speeds))
+    assert np.all(goal.positions >= FCI_LIMITS.q_min[idx]) and np.all(goal.positions <= FCI_LIMITS.q_max[idx])
+    assert np.all(goal.speeds > 0) and np.all(goal.speeds <= FCI_LIMITS.dq_max[idx])
+
+
+@settings(max_examples=500, deadline=None)
+@given(messages())
+def test_fuzz_velocity_commands(msg):
+    try:
+        goal = parse_velocity_command(msg)
+    except CommandError:
+        return
+    idx = list(goal.joints)
+    assert len(set(idx)) == len(idx) == len(msg.name) > 0
+    assert np.all(np.abs(goal.velocities) <= FCI_LIMITS.dq_max[idx])
+    assert np.all(goal.durations > 0) and np.all(goal.durations <= MAX_DURATION)
+
+
+def _accepted(parse, msg) -> bool:
+    try:
+        parse(msg)
+    except CommandError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("parse", [parse_position_command, parse_velocity_command])
+def test_fuzz_generator_reaches_acceptance(parse):
+    """The fuzz strategy does produce accepted multi-joint messages, so the fuzz tests also
+    check accepted goals, not only rejections."""
+    found = find(messages(), lambda m: len(m.name) >= 2 and _accepted(parse, m), settings=settings(max_examples=5000))
+    assert len(found.name) >= 2

@@ -1,0 +1,626 @@
+"""Motion math on an ideal plant: closed-form durations, property tests, Ruckig bounds."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from franka_robot_controller_pi.limits import FCI_LIMITS, START_POSE
+from franka_robot_controller_pi.motion import (
+    ConstantVelocityStepper,
+    CosineMotion,
+    JerkLimitedGenerator,
+    TrapezoidProfile,
+    VelocityRamp,
+    fci_safe_limits,
+    plan_trapezoid,
+    rest_to_rest_duration,
+)
+
+DT = 1e-3
+ACC = np.array(FCI_LIMITS.ddq_max) / 15.0
+QMIN, QMAX = np.array(FCI_LIMITS.q_min), np.array(FCI_LIMITS.q_max)
+DQMAX = np.array(FCI_LIMITS.dq_max)
+PROPS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+REL = 1e-9  # relative slack for float rounding in the bounds
+
+
+def run_profile(profile, max_steps=200_000, dt=DT):
+    qs, vs = [], []
+    for _ in range(max_steps):
+        q, v = profile.step(dt)
+        qs.append(q)
+        vs.append(v)
+        if profile.done:
+            break
+    return np.array(qs), np.array(vs)
+
+
+def finish_steps(qs, goal):
+    """Per joint: the 1-based step from which the command stays exactly at the goal."""
+    out = []
+    for j in range(qs.shape[1]):
+        off = np.flatnonzero(qs[:, j] != goal[j])
+        out.append(0 if off.size == 0 else off[-1] + 2)
+    return np.array(out)
+
+
+# -- trapezoid: closed form ------------------------------------------------------------------
+
+CASES = [
+    # joint, distance (rad), speed (rad/s): trapezoid and triangle cases
+    (0, math.radians(15), math.radians(10)),
+    (1, math.radians(-15), math.radians(10)),
+    (3, math.radians(15), math.radians(5)),
+    (5, math.radians(-15), math.radians(3)),
+    (0, math.radians(90), 2.0),  # triangle: 1.571 < 2^2/1
+    (2, 0.01, 0.5),  # triangle
+    (6, 1.0, 2.61),  # triangle
+    (4, 2.0, 0.3),
+    (1, 1e-4, 1.0),  # tiny triangle, shorter than a few periods
+]
+
+
+@pytest.mark.parametrize("joint,dist,speed", CASES)
+def test_trapezoid_duration_matches_closed_form(joint, dist, speed):
+    p = TrapezoidProfile(ACC)
+    q0 = np.clip(START_POSE, QMIN, QMAX)
+    p.reset(q0)
+    goal = q0.copy()
+    goal[joint] += dist
+    p.set_goal([goal[joint]], [speed], [joint])
+    T = rest_to_rest_duration(dist, speed, ACC[joint])
+    a, v = ACC[joint], speed
+    expected = abs(dist) / v + v / a if abs(dist) >= v * v / a else 2 * math.sqrt(abs(dist) / a)
+    assert T == pytest.approx(expected, rel=1e-12)
+    assert p.durations()[joint] == pytest.approx(T, rel=1e-9, abs=1e-12)
+    qs, vs = run_profile(p)
+    steps = finish_steps(qs, goal)[joint]
+    assert T - 1e-9 <= steps * DT <= T + DT + 1e-9
+    assert qs[-1, joint] == goal[joint] and vs[-1, joint] == 0.0
+    # other joints never move
+    others = [j for j in range(7) if j != joint]
+    assert np.all(qs[:, others] == q0[others])
+
+
+def test_trapezoid_several_joints_independent():
+    p = TrapezoidProfile(ACC)
+    q0 = np.deg2rad([0, -45, 0, -60, 0, 90, 45])
+    p.reset(q0)
+    d = np.deg2rad([15, -15, 15, 15, 15, -15, -15])
+    v = np.deg2rad([10, 10, 5, 3, 10, 5, 3])
+    p.set_goal(q0 + d, v)
+    qs, _ = run_profile(p)
+    steps = finish_steps(qs, q0 + d)
+    for j in range(7):
+        T = rest_to_rest_duration(d[j], v[j], ACC[j])
+        assert T - 1e-9 <= steps[j] * DT <= T + DT + 1e-9, j
+
+
+def test_trapezoid_variable_period_lands_on_goal():
+    rng = np.random.default_rng(3)
+    p = TrapezoidProfile(ACC)
+    p.reset(np.zeros(7))
+    p.set_goal(np.full(7, 0.3), np.full(7, 0.4))
+    t, n = 0.0, 0
+    while not p.done and n < 100000:
+        dt = rng.uniform(0.5e-3, 1.5e-3)
+        q, v = p.step(dt)
+        t += dt
+        n += 1
+    assert np.all(q == 0.3) and np.all(v == 0.0)
+    T = max(rest_to_rest_duration(0.3, 0.4, a) for a in ACC)
+    assert T <= t <= T + 1.5e-3
+
+
+def test_trapezoid_jerk_seen_at_1ms_is_bounded():
+    """Sampled at 1 ms, a switch +a -> -a inside a period shows as a jerk of at most
+    1.5 a / 1 ms (the triangular kernel of the second difference moves 3/4 of its mass)."""
+    p = TrapezoidProfile(ACC)
+    p.reset(np.zeros(7))
+    p.set_goal(np.full(7, 0.05), np.full(7, 2.0))  # triangles
+    qs, _ = run_profile(p)
+    qs = np.vstack([np.zeros((3, 7)), qs, np.repeat(qs[-1:], 3, axis=0)])
+    jerk = np.diff(qs, 3, axis=0) / DT**3
+    assert np.all(np.abs(jerk) <= 1.5 * ACC / DT * (1 + 1e-6) + 1e-6)
+    assert np.abs(jerk).max(axis=0).min() > 1.2 * ACC.min() / DT  # the bound is nearly tight
+
+
+# -- trapezoid: properties ----------------------------------------------------------------------
+
+joint_st = st.integers(0, 6)
+
+
+@st.composite
+def motions(draw):
+    j = draw(joint_st)
+    q0 = draw(st.floats(QMIN[j], QMAX[j]))
+    changes = draw(
+        st.lists(
+            st.tuples(
+                st.floats(QMIN[j], QMAX[j]),  # goal
+                st.floats(0.05, float(DQMAX[j])),  # speed
+                st.integers(0, 500),  # periods before the next change
+            ),
+            min_size=1,
+            max_size=4,
+        )
+    )
+    return j, q0, changes
+
+
+def check_goal_segment(j, a, speed, goal, q_start, v_start, qs, vs, complete, dt=DT):
+    """Properties of one goal's segment of samples (qs, vs start after the goal change)."""
+    tol_q = 1e-12 + 1e-12 * abs(goal)
+    # speed: never above max(desired, initial), and never increasing while above desired
+    vmag = np.abs(vs)
+    assert np.all(vmag <= max(speed, abs(v_start)) * (1 + REL) + 1e-12)
+    above = vmag[:-1] > speed * (1 + REL)
+    assert np.all(np.diff(vmag)[above] <= 1e-12)
+    # acceleration from the commanded velocity and from the commanded positions
+    v_all = np.concatenate([[v_start], vs])
+    assert np.all(np.abs(np.diff(v_all)) <= a * dt * (1 + 1e-6) + 1e-12)
+    # no overshoot: if the goal could be reached without passing it, it is never passed;
+    # in any case, once the final approach begins the approach is monotone and does not pass.
+    r0 = goal - q_start
+    s = np.sign(r0)
+    feasible = v_start == 0.0 or (r0 * v_start > 0 and v_start**2 / (2 * a) <= abs(r0) * (1 - 1e-6))
+    if feasible and s != 0:
+        assert np.all(s * (goal - qs) >= -tol_q)
+        assert np.all(s * np.diff(np.concatenate([[q_start], qs])) >= -tol_q)
+    sign_v = np.sign(vs)
+    nz = np.flatnonzero(sign_v != 0)
+    if complete and nz.size:
+        s_final = sign_v[nz[-1]]
+        flips = np.flatnonzero(sign_v[nz] != s_final)
+        start = nz[flips[-1]] + 1 if flips.size else 0
+        tail = qs[start:]
+        assert np.all(s_final * (goal - tail) >= -tol_q)
+        assert np.all(s_final * np.diff(tail) >= -tol_q)
+
+
+@PROPS
+@given(motions(), st.sampled_from([1e-3, 4e-3]))
+def test_trapezoid_properties_with_goal_changes(m, dt):
+    """Random goals, speeds and goal changes mid-motion (periods of 1 ms and, to keep the
+    long motions fast, 4 ms: the properties hold for any period)."""
+    j, q0, changes = m
+    p = TrapezoidProfile(ACC)
+    start = np.clip(START_POSE, QMIN, QMAX)
+    start[j] = q0
+    p.reset(start)
+    a = ACC[j]
+    for i, (goal, speed, hold) in enumerate(changes):
+        q_start, v_start = p.q[j], p.v[j]
+        p.set_goal([goal], [speed], [j])
+        last = i == len(changes) - 1
+        qs, vs = [], []
+        for _ in range(200_000 if last else hold):
+            q, v = p.step(dt)
+            qs.append(q[j])
+            vs.append(v[j])
+            if p.done:
+                break
+        if not qs:
+            continue
+        qs, vs = np.array(qs), np.array(vs)
+        check_goal_segment(j, a, speed, goal, q_start, v_start, qs, vs, complete=last, dt=dt)
+        # positions stay inside the limits except by an unavoidable braking overshoot
+        assert np.all(qs >= QMIN[j] - v_start**2 / (2 * a) - 1e-9)
+        assert np.all(qs <= QMAX[j] + v_start**2 / (2 * a) + 1e-9)
+    assert p.done
+    assert p.q[j] == changes[-1][0] and p.v[j] == 0.0
+    # the last goal's remaining duration is that of a fresh plan from the change state
+    # (checked implicitly by termination); the untouched joints never moved
+    others = [k for k in range(7) if k != j]
+    assert np.all(p.q[others] == start[others])
+
+
+@PROPS
+@given(
+    st.lists(st.floats(-1.0, 1.0), min_size=7, max_size=7),
+    st.lists(st.floats(0.05, 2.0), min_size=7, max_size=7),
+)
+def test_trapezoid_fd_acceleration_and_speed_from_rest(d, speeds):
+    """What the FCI differentiates: backward differences of the commanded position."""
+    q0 = np.deg2rad([0, -45, 0, -100, 0, 90, 45])
+    goal = np.clip(q0 + np.array(d), QMIN, QMAX)
+    p = TrapezoidProfile(ACC)
+    p.reset(q0)
+    p.set_goal(goal, speeds)
+    qs, _ = run_profile(p)
+    qs = np.vstack([q0, qs, qs[-1]])
+    v_fd = np.diff(qs, axis=0) / DT
+    a_fd = np.diff(v_fd, axis=0) / DT
+    assert np.all(np.abs(v_fd) <= np.array(speeds) * (1 + 1e-6) + 1e-9)
+    assert np.all(np.abs(a_fd) <= ACC * (1 + 1e-6) + 1e-6)
+    assert np.all(qs[-1] == goal)
+
+
+def test_goal_behind_the_joint_brakes_and_reverses():
+    p = TrapezoidProfile(ACC)
+    p.reset(np.zeros(7))
+    p.set_goal([1.0], [0.5], [0])
+    for _ in range(1500):  # cruising at 0.5 rad/s
+        p.step(DT)
+    assert p.v[0] == pytest.approx(0.5)
+    q_change = p.q[0]
+    p.set_goal([0.2], [0.5], [0])  # behind the joint
+    qs, vs = run_profile(p)
+    a = ACC[0]
+    assert qs[:, 0].max() <= q_change + 0.5**2 / (2 * a) + 1e-9  # braked at a
+    assert np.all(np.abs(np.diff(np.concatenate([[0.5], vs[:, 0]]))) <= a * DT * (1 + 1e-9))
+    assert qs[-1, 0] == 0.2 and vs[-1, 0] == 0.0
+
+
+def test_lower_speed_mid_motion_slows_down_at_a():
+    p = TrapezoidProfile(ACC)
+    p.reset(np.zeros(7))
+    p.set_goal([2.5], [1.0], [0])
+    for _ in range(2000):
+        p.step(DT)
+    assert p.v[0] == pytest.approx(1.0)
+    p.set_goal([2.5], [0.2], [0])
+    _, vs = run_profile(p)
+    dv = np.diff(np.concatenate([[1.0], vs[:, 0]]))
+    assert np.all(np.abs(dv) <= ACC[0] * DT * (1 + 1e-9))
+    assert np.all(np.diff(vs[:, 0]) <= 1e-12)  # never speeds up again
+    assert np.sum(np.isclose(vs[:, 0], 0.2)) > 100  # cruises at the new speed
+
+
+def test_plan_trapezoid_rejects_bad_limits():
+    with pytest.raises(ValueError):
+        plan_trapezoid(0.0, 0.0, 1.0, 0.0, 1.0)
+    with pytest.raises(ValueError):
+        TrapezoidProfile(np.zeros(7))
+
+
+# -- synchronize ----------------------------------------------------------------------------------
+
+
+@PROPS
+@given(
+    st.lists(st.floats(-1.2, 1.2), min_size=7, max_size=7),
+    st.lists(st.floats(0.05, 2.0), min_size=7, max_size=7),
+)
+def test_synchronized_joints_finish_together(d, speeds):
+    q0 = np.deg2rad([0, -45, 0, -100, 0, 90, 45])
+    goal = np.clip(q0 + np.array(d), QMIN, QMAX)
+    p = TrapezoidProfile(ACC, synchronize=True)
+    p.reset(q0)
+    p.set_goal(goal, speeds)
+    qs, vs = run_profile(p)
+    moving = np.abs(goal - q0) > 1e-6
+    steps = finish_steps(qs, goal)
+    if moving.sum() > 1:
+        assert steps[moving].max() - steps[moving].min() <= 1
+    slowest = max(rest_to_rest_duration(goal[j] - q0[j], speeds[j], ACC[j]) for j in range(7))
+    assert steps.max() * DT <= slowest + DT + 1e-9
+    assert np.all(np.abs(vs) <= np.array(speeds) * (1 + 1e-9) + 1e-12)
+    assert np.all(np.abs(np.diff(vs, axis=0)) <= ACC * DT * (1 + 1e-9) + 1e-12)
+    assert np.all(qs[-1] == goal)
+
+
+@PROPS
+@given(
+    st.lists(st.floats(-1.0, 1.0), min_size=7, max_size=7),
+    st.lists(st.floats(-1.0, 1.0), min_size=7, max_size=7),
+    st.integers(1, 800),
+)
+def test_synchronized_goal_change_mid_motion(d1, d2, hold):
+    q0 = np.deg2rad([0, -45, 0, -100, 0, 90, 45])
+    p = TrapezoidProfile(ACC, synchronize=True)
+    p.reset(q0)
+    p.set_goal(np.clip(q0 + np.array(d1), QMIN, QMAX), np.full(7, 0.8))
+    for _ in range(hold):
+        p.step(DT)
+    goal = np.clip(q0 + np.array(d2), QMIN, QMAX)
+    v_before = p.v.copy()
+    p.set_goal(goal, np.full(7, 0.8))
+    qs, vs = run_profile(p)
+    assert np.all(qs[-1] == goal)
+    assert np.all(np.abs(np.diff(np.vstack([v_before, vs]), axis=0)) <= ACC * DT * (1 + 1e-6) + 1e-12)
+    steps = finish_steps(qs, goal)
+    moving = (np.abs(goal - q0) > 1e-3) | (v_before != 0)
+    # a moving joint that must brake exactly onto its goal cannot be stretched; otherwise together
+    if moving.sum() > 1:
+        spread = steps[moving].max() - steps[moving].min()
+        exact_stop = np.isclose(v_before**2 / (2 * ACC), np.abs(goal - (qs[0] - vs[0] * DT)), rtol=1e-3)
+        assert spread <= 1 or np.any(exact_stop)
+
+
+# -- velocity ramp --------------------------------------------------------------------------------
+
+
+def run_ramp(ramp, q0, steps, dt=DT):
+    q = np.array(q0, dtype=float)
+    qs, vs = [], []
+    for _ in range(steps):
+        v = ramp.step(q, dt)
+        q = q + v * dt  # ideal velocity-controlled plant
+        qs.append(q.copy())
+        vs.append(v)
+    return np.array(qs), np.array(vs)
+
+
+@PROPS
+@given(st.integers(0, 6), st.floats(0.01, 1.0), st.floats(0.01, 2.0), st.booleans())
+def test_velocity_duration_within_one_period_plus_ramp(j, speed, duration, negative):
+    v_cmd = -speed if negative else speed
+    ramp = VelocityRamp(ACC)
+    q0 = (QMIN + QMAX) / 2  # room for the motion: no limit braking here
+    room = (QMAX[j] - QMIN[j]) / 2 - 0.1
+    speed = min(speed, math.sqrt(ACC[j] * room / 2))
+    v_cmd = -speed if negative else speed
+    duration = min(duration, (room - speed**2 / ACC[j]) / speed)
+    ramp.set_command([v_cmd], [duration], [j])
+    qs, vs = run_ramp(ramp, q0, int((duration + speed / ACC[j]) / DT) + 500)
+    v = vs[:, j]
+    nonzero = np.flatnonzero(v != 0.0)
+    t_motion = (nonzero[-1] + 1) * DT
+    reached = min(speed, ACC[j] * duration)  # short commands end before the ramp-up does
+    assert duration + reached / ACC[j] - DT - 1e-9 <= t_motion <= duration + speed / ACC[j] + DT + 1e-9
+    assert np.all(v[nonzero[-1] + 1 :] == 0.0)  # exactly zero, no 1e-6 hack
+    assert np.all(np.abs(np.diff(np.concatenate([[0.0], v]))) <= ACC[j] * DT * (1 + 1e-9))
+    assert np.all(np.abs(v) <= speed + 1e-12)
+    assert not ramp.limited.any()
+    if duration >= speed / ACC[j]:  # ramp-up loss = ramp-down gain: travel = v * duration
+        assert qs[-1, j] - q0[j] == pytest.approx(v_cmd * duration, abs=2 * speed * DT)
+    others = [k for k in range(7) if k != j]
+    assert np.all(vs[:, others] == 0.0)
+
+
+def test_velocity_new_message_replaces_running_command():
+    ramp = VelocityRamp(ACC)
+    q0 = np.deg2rad([0, 0, 0, -90, 0, 90, 0])
+    ramp.set_command([0.5, 0.3], [5.0, 5.0], [0, 1])
+    _, vs1 = run_ramp(ramp, q0, 1000)
+    assert vs1[-1, 0] == pytest.approx(0.5) and vs1[-1, 1] == pytest.approx(0.3)
+    ramp.set_command([-0.5], [2.0], [0])  # joint 1 reverses; joint 2 keeps its command
+    _, vs2 = run_ramp(ramp, q0, 3000)
+    v = np.concatenate([vs1[:, 0], vs2[:, 0]])
+    assert np.all(np.abs(np.diff(v)) <= ACC[0] * DT * (1 + 1e-9))
+    assert vs2[:, 0].min() == pytest.approx(-0.5)
+    assert vs2[-1, 0] == 0.0
+    assert vs2[-1, 1] == pytest.approx(0.3)
+
+
+@PROPS
+@given(st.integers(0, 6), st.floats(0.05, 2.0), st.floats(0.0, 1.0), st.booleans())
+def test_velocity_limit_braking_stops_inside_the_limits(j, speed, gap0, up):
+    margin = 0.03
+    ramp = VelocityRamp(ACC, margin=margin)
+    q0 = np.clip(np.deg2rad([0, 0, 0, -90, 0, 90, 0]), QMIN + 0.1, QMAX - 0.1)
+    q0[j] = (QMAX[j] - margin - gap0) if up else (QMIN[j] + margin + gap0)
+    speed = min(speed, DQMAX[j])
+    ramp.set_command([speed if up else -speed], [60.0], [j])
+    steps = int((gap0 / speed + 2 * speed / ACC[j]) / DT) + 1000
+    qs, vs = run_ramp(ramp, q0, steps)
+    assert np.all(qs[:, j] <= QMAX[j] - margin + 1e-9)
+    assert np.all(qs[:, j] >= QMIN[j] + margin - 1e-9)
+    assert vs[-1, j] == 0.0
+    assert np.all(np.abs(np.diff(np.concatenate([[0.0], vs[:, j]]))) <= ACC[j] * DT * (1 + 1e-9))
+    # braked in time but not early: it parks next to the stop line
+    final = qs[-1, j]
+    gap = (QMAX[j] - margin - final) if up else (final - QMIN[j] - margin)
+    assert gap <= 3 * ACC[j] * DT * DT + 1e-9
+    # and stays parked while the command still points at the limit
+    more_q, more_v = run_ramp(ramp, qs[-1], 200)
+    assert np.all(more_v[:, j] == 0.0)
+
+
+def test_velocity_ramp_outside_margin_moves_only_inward():
+    ramp = VelocityRamp(ACC, margin=0.03)
+    q0 = np.deg2rad([0, 0, 0, -90, 0, 90, 0])
+    q0[0] = QMAX[0] - 0.01  # inside the margin band already
+    ramp.set_command([0.5], [1.0], [0])
+    _, vs = run_ramp(ramp, q0, 500)
+    assert np.all(vs[:, 0] == 0.0)
+    ramp.set_command([-0.5], [1.0], [0])
+    _, vs = run_ramp(ramp, q0, 500)
+    assert vs[-1, 0] == pytest.approx(-0.5)
+
+
+def test_velocity_ramp_started_during_motion_ramps_down():
+    ramp = VelocityRamp(ACC)
+    ramp.reset([0.5, 0, 0, 0, 0, 0, float("nan")])
+    q = np.deg2rad([0, 0, 0, -90, 0, 90, 0])
+    _, vs = run_ramp(ramp, q, 1000)
+    v = np.concatenate([[0.5], vs[:, 0]])
+    assert np.all(np.abs(np.diff(v)) <= ACC[0] * DT * (1 + 1e-9))
+    assert vs[-1, 0] == 0.0 and np.all(vs[:, 6] == 0.0)
+
+
+def test_velocity_ramp_nan_measurement_ramps_to_zero():
+    ramp = VelocityRamp(ACC)
+    q = np.deg2rad([0, 0, 0, -90, 0, 90, 0])
+    ramp.set_command([0.5], [10.0], [0])
+    for _ in range(1000):
+        ramp.step(q, DT)
+    q_nan = q.copy()
+    q_nan[0] = np.nan
+    vs = [ramp.step(q_nan, DT)[0] for _ in range(1000)]
+    assert vs[-1] == 0.0 and not np.any(np.isnan(vs))
+
+
+# -- constant velocity (faithful) -------------------------------------------------------------------
+
+
+def test_constant_velocity_steps_and_stops_in_tolerance():
+    s = ConstantVelocityStepper(0.001)
+    q = np.deg2rad([0, -45, 0, -60, 0, 90, 45])
+    s.reset(q)
+    goal = q.copy()
+    goal[0] += math.radians(15)
+    v = math.radians(10)
+    s.set_goal([goal[0]], [v], [0])
+    q_meas = q.copy()
+    n = 0
+    while n < 5000:
+        cmd = s.step(q_meas, DT)
+        q_meas = cmd.copy()  # ideal plant
+        n += 1
+        if not s.stepping.any():
+            break
+    assert abs(q_meas[0] - goal[0]) < 0.001
+    # d/v, less the arrival window crossed at the end
+    assert math.radians(15) / v - 0.001 / v - DT <= (n - 1) * DT <= math.radians(15) / v + DT
+    assert np.all(q_meas[1:] == q[1:])
+    assert s.arrived(q_meas)
+
+
+def test_constant_velocity_step_is_direction_speed_period():
+    s = ConstantVelocityStepper(0.001)
+    q = np.deg2rad([0, -45, 0, -60, 0, 90, 45])
+    s.reset(q)
+    s.set_goal([q[1] - 0.5], [0.2], [1])
+    cmd = s.step(q, 0.002)
+    assert cmd[1] == pytest.approx(q[1] - 0.2 * 0.002)
+
+
+def test_constant_velocity_is_safe():
+    s = ConstantVelocityStepper(0.001)
+    q = np.deg2rad([0, -45, 0, -60, 0, 90, 45])
+    s.reset(q)
+    s.set_goal([QMAX[0]], [2.0], [0])
+    # a lagging measurement never lets the command leave the limits
+    for _ in range(5000):
+        cmd = s.step(q, DT)
+    assert cmd[0] == QMAX[0]
+    bad = q.copy()
+    bad[0] = np.nan
+    assert np.all(np.isfinite(s.step(bad, DT)))
+    assert np.all(np.isfinite(s.step(q, float("nan"))))
+    with pytest.raises(ValueError):
+        s.set_goal([QMAX[0] + 0.1], [0.1], [0])
+    with pytest.raises(ValueError):
+        s.set_goal([0.0], [0.0], [0])
+
+
+# -- cosine example -----------------------------------------------------------------------------
+
+
+def test_cosine_motion_joints_signs_and_limits():
+    m = CosineMotion(START_POSE)
+    assert m.signs.tolist() == [0, 0, 0, -1, 1, 0, 1]
+    qs = np.array([m.step(DT) for _ in range(10000)])
+    assert np.all(qs >= QMIN) and np.all(qs <= QMAX)
+    assert np.all(qs[:, [0, 1, 2, 5]] == START_POSE[[0, 1, 2, 5]])
+    t = 2.5
+    assert CosineMotion.delta(t) == pytest.approx(math.pi / 16 * (1 - math.cos(math.pi / 5 * t)))
+    assert qs[:, 3].min() == pytest.approx(START_POSE[3] - math.pi / 8, abs=1e-6)
+    # joint 4 near its lower limit: the sign flips to stay inside
+    q = START_POSE.copy()
+    q[3] = QMIN[3] + 0.1
+    assert CosineMotion(q).signs[3] == 1.0
+    q[6] = QMAX[6] - 0.1
+    assert CosineMotion(q).signs[6] == -1.0
+
+
+# -- jerk limited (Ruckig) ------------------------------------------------------------------------
+
+
+def offline_duration(limits, q0, goal, v0=None, a0=None):
+    from ruckig import InputParameter, Ruckig, Trajectory
+
+    inp = InputParameter(7)
+    inp.current_position = list(q0)
+    inp.current_velocity = list(np.zeros(7) if v0 is None else v0)
+    inp.current_acceleration = list(np.zeros(7) if a0 is None else a0)
+    inp.target_position = list(goal)
+    inp.max_velocity = list(limits.dq_max)
+    inp.max_acceleration = list(limits.ddq_max)
+    inp.max_jerk = list(limits.dddq_max)
+    traj = Trajectory(7)
+    Ruckig(7).calculate(inp, traj)
+    return traj.duration
+
+
+def run_generator(gen, max_steps=100_000):
+    qs = []
+    for _ in range(max_steps):
+        q, _, _ = gen.step()
+        qs.append(q)
+        if gen.done:
+            break
+    return np.array(qs)
+
+
+def check_fd_limits(qs, q0, limits):
+    qs = np.vstack([q0, q0, q0, qs, qs[-1], qs[-1], qs[-1]])
+    v = np.diff(qs, axis=0) / DT
+    a = np.diff(v, axis=0) / DT
+    j = np.diff(a, axis=0) / DT
+    assert np.all(np.abs(v) <= np.array(limits.dq_max) * (1 + 1e-6))
+    assert np.all(np.abs(a) <= np.array(limits.ddq_max) * (1 + 1e-6) + 1e-6)
+    assert np.all(np.abs(j) <= np.array(limits.dddq_max) * (1 + 1e-6) + 1e-3)
+    return v, a, j
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(-1.5, 1.5), min_size=7, max_size=7), st.floats(0.1, 1.0))
+def test_jerk_limited_time_optimal_and_within_limits(d, factor):
+    limits = fci_safe_limits(FCI_LIMITS, factor)
+    q0 = np.deg2rad([0, -45, 0, -100, 0, 90, 45])
+    goal = np.clip(q0 + np.array(d), QMIN, QMAX)
+    gen = JerkLimitedGenerator(limits)
+    gen.reset(q0)
+    gen.set_goal(goal)
+    qs = run_generator(gen)
+    bound = offline_duration(limits, q0, goal)
+    online = len(qs) * DT
+    assert bound - 1e-9 <= online <= bound * 1.005 + DT
+    assert np.all(qs[-1] == goal)
+    check_fd_limits(qs, q0, limits)
+    # the FCI limits themselves are never reached
+    v, a, _ = check_fd_limits(qs, q0, FCI_LIMITS)
+    assert np.all(np.abs(v) < np.array(FCI_LIMITS.dq_max) - 3e-3 * np.array(FCI_LIMITS.ddq_max))
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.lists(st.floats(-1.5, 1.5), min_size=7, max_size=7),
+    st.lists(st.floats(-1.5, 1.5), min_size=7, max_size=7),
+    st.integers(1, 600),
+)
+def test_jerk_limited_goal_change_any_moment(d1, d2, hold):
+    limits = fci_safe_limits(FCI_LIMITS, 1.0)
+    q0 = np.deg2rad([0, -45, 0, -100, 0, 90, 45])
+    gen = JerkLimitedGenerator(limits)
+    gen.reset(q0)
+    gen.set_goal(np.clip(q0 + np.array(d1), QMIN, QMAX))
+    first = np.array([gen.step()[0] for _ in range(hold)])
+    state = (gen.q.copy(), gen.v.copy(), gen.acc.copy())
+    goal = np.clip(q0 + np.array(d2), QMIN, QMAX)
+    gen.set_goal(goal)
+    second = run_generator(gen)
+    check_fd_limits(np.vstack([first, second]), q0, limits)
+    assert np.all(second[-1] == goal)
+    bound = offline_duration(limits, goal * 0 + state[0], goal, state[1], state[2])
+    assert len(second) * DT <= bound * 1.005 + DT
+
+
+def test_jerk_limited_reference_times_joint1():
+    """REFERENCE §7: joint 1 under the FCI limits, 0->45 deg 0.508 s, 0->90 deg 0.869 s."""
+    q0 = np.deg2rad([0, -45, 0, -100, 0, 90, 45])
+    for deg, ref in ((45, 0.508), (90, 0.869)):
+        goal = q0.copy()
+        goal[0] = math.radians(deg)
+        assert offline_duration(FCI_LIMITS, q0, goal) == pytest.approx(ref, abs=1e-3)
+        gen = JerkLimitedGenerator(fci_safe_limits(FCI_LIMITS, 1.0))
+        gen.reset(q0)
+        gen.set_goal(goal)
+        t = len(run_generator(gen)) * DT
+        assert ref <= t <= ref * 1.03  # the safety margins cost under 3 %
+
+
+def test_fci_safe_limits():
+    lim = fci_safe_limits(FCI_LIMITS, 0.5)
+    assert np.all(np.array(lim.dq_max) < 0.5 * np.array(FCI_LIMITS.dq_max))
+    assert np.all(np.array(lim.dddq_max) < 0.5 * np.array(FCI_LIMITS.dddq_max))
+    with pytest.raises(ValueError):
+        fci_safe_limits(FCI_LIMITS, 0.0)
+    with pytest.raises(ValueError):
+        fci_safe_limits(FCI_LIMITS, 1.5)
