@@ -422,6 +422,7 @@ class FrankaSimHW(RobotHW):
         self._zero = np.zeros(n)
         self._tau_cmd_last = np.zeros(n)  # last effort command (after rate limiting)
         self._tau_J_d = np.zeros(n)
+        self._tau_cmd_applied = np.zeros(n)  # last torque sent to the joints (tau_J_d = this - gravity)
         self._tau_prev = np.zeros(n)
         self._dtau = np.zeros(n)
         # Errors.
@@ -437,12 +438,26 @@ class FrankaSimHW(RobotHW):
         self._received_i = 0
         self._pos_cmd[:] = self._q_d
         self.processor.reset(self._q_d)
-        self.robot_state = RobotState(current_errors=self.current_errors, last_motion_errors=self.last_motion_errors)
+        self._robot_state = RobotState(current_errors=self.current_errors, last_motion_errors=self.last_motion_errors)
+        self._derived_stale = True  # O_T_EE and tau_J_d are computed when the state is asked for
+        self._g_q = self._q.copy()  # configuration of the last applied torque (for tau_J_d)
         self._fill_state()
 
     # -- state --------------------------------------------------------------------------------
     def get_robot_state(self) -> RobotState:
-        return self.robot_state
+        """The robot state of this cycle.  O_T_EE and tau_J_d need the model; they are computed
+        here, at most once per cycle, rather than in every read() (most cycles nobody asks)."""
+        rs = self._robot_state
+        if self._derived_stale:
+            self._derived_stale = False
+            rs.O_T_EE[:] = self.sim.link_pose("panda_EE")
+            np.subtract(self._tau_cmd_applied, self.model.gravity(self._g_q), out=self._tau_J_d)
+            rs.tau_J_d[:] = self._tau_J_d
+        return rs
+
+    @property
+    def robot_state(self) -> RobotState:
+        return self.get_robot_state()
 
     @property
     def active_mode(self) -> Optional[str]:
@@ -467,16 +482,15 @@ class FrankaSimHW(RobotHW):
         return bool(self.current_errors)
 
     def _fill_state(self) -> None:
-        rs = self.robot_state
+        rs = self._robot_state
+        self._derived_stale = True
         rs.q[:] = self._q
         rs.dq[:] = self._dq
         rs.q_d[:] = self._q_d
         rs.dq_d[:] = self._dq_d
         rs.ddq_d[:] = self._ddq_d
         rs.tau_J[:] = self._tau
-        rs.tau_J_d[:] = self._tau_J_d
         rs.dtau_J[:] = self._dtau
-        rs.O_T_EE[:] = self.sim.link_pose("panda_EE")
         rs.time = self.sim.time
         rs.control_command_success_rate = self._received_sum / SUCCESS_WINDOW
         rs.robot_mode = self.robot_mode
@@ -568,7 +582,7 @@ class FrankaSimHW(RobotHW):
         """
         q, dq = self._q, self._dq
         ff = self.model.inverse_dynamics(q, dq, ddq_n if self._feedforward else self._zero)
-        g = self.model.gravity(q)
+        g = None  # gravity for tau_J_d is computed only when the robot state is read
         tau = self._K * (self._q_d - q) + self._D * (self._dq_d - dq) + ff
         self._q_d[:] = q_n
         self._dq_d[:] = dq_n
@@ -624,10 +638,14 @@ class FrankaSimHW(RobotHW):
         # NaN passes through (np.clip keeps it), so the torque check reports it.
         return last + np.clip(tau_cmd - last, -self._dtau_step, self._dtau_step)
 
-    def _apply(self, tau: np.ndarray, g: np.ndarray) -> None:
+    def _apply(self, tau: np.ndarray, g) -> None:
+        """Clamp to tau_max and apply.  ``g`` is unused here: tau_J_d (desired torque without
+        gravity) is derived from the applied torque when the robot state is read."""
         np.clip(tau, -self._tau_max, self._tau_max, out=tau)
         self.sim.apply_torques(tau)
-        np.subtract(tau, g, out=self._tau_J_d)
+        self._tau_cmd_applied[:] = tau
+        self._g_q[:] = self._q
+        self._derived_stale = True
 
     def _start_hold(self, from_command: bool) -> None:
         """Switch the target to the hold generator: brake from the desired state the arm tracks
