@@ -139,6 +139,17 @@ class Spawner:
                 return True
             return False
 
+        def manager_gone(exc: ServiceCallError) -> bool:
+            """After a failed call: is the controller manager itself gone (a whole launch
+            shutting down)?  Then there is nothing left to clean up: say so once, quietly."""
+            try:
+                self.client.list(timeout=min(0.5, bound() or 0.5))
+                return False
+            except ServiceCallError:
+                logger.info("shutdown: the controller manager has shut down (%s); nothing to clean up", exc)
+                self.loaded, self.started = [], []
+                return True
+
         try:
             states = {c.name: c.state for c in self.client.list(timeout=bound())}
         except ServiceCallError as exc:
@@ -155,6 +166,8 @@ class Spawner:
                 else:
                     logger.warning("shutdown: stopping %s was refused", " ".join(to_stop))
             except ServiceCallError as exc:
+                if manager_gone(exc):
+                    return
                 logger.warning("shutdown: stopping %s failed: %s", " ".join(to_stop), exc)
         self.started = []
         for name in reversed(list(self.loaded)):
@@ -174,6 +187,8 @@ class Spawner:
                 else:
                     logger.warning("shutdown: unloading %s was refused", name)
             except ServiceCallError as exc:
+                if manager_gone(exc):
+                    return
                 logger.warning("shutdown: unloading %s failed: %s", name, exc)
             self.loaded.remove(name)
 

@@ -212,6 +212,32 @@ def test_shutdown_never_hangs_on_a_dead_manager(caplog):
     release.set()
 
 
+def test_shutdown_when_the_manager_goes_away_mid_cleanup_is_quiet(live, caplog):
+    """A whole launch shutting down: the manager disappears after the spawner's first call."""
+    cm, services, calls = live
+    sp = Spawner(ControllerManagerClient(services), ["pos"])
+    assert sp.spawn() == 0
+    answered = []
+
+    def list_once():
+        if answered:
+            raise ConnectionError("service [/controller_manager/list_controllers] unavailable")
+        answered.append(True)
+        return services.list_controllers()
+
+    def gone(*_args):
+        raise ConnectionError("service [/controller_manager/switch_controller] unavailable")
+
+    dead = dataclasses.replace(services, list_controllers=list_once, switch_controller=gone, unload_controller=gone)
+    sp.client = ControllerManagerClient(dead)
+    with caplog.at_level(logging.INFO, logger=SPAWN_LOG):
+        sp.shutdown()
+    msgs = [r.getMessage() for r in caplog.records if r.name == SPAWN_LOG]
+    assert any("has shut down" in m for m in msgs), msgs
+    assert not [r for r in caplog.records if r.name == SPAWN_LOG and r.levelno >= logging.WARNING]
+    assert sp.loaded == [] and sp.started == []
+
+
 def test_shutdown_budget_bounds_many_slow_calls():
     slow = threading.Event()
     names = [f"c{i}" for i in range(10)]
