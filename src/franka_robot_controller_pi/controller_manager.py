@@ -167,9 +167,10 @@ _QUEUED, _APPLIED, _WITHDRAWN = "queued", "applied", "withdrawn"
 
 
 class _Entry:
-    __slots__ = ("controller", "nh")
+    __slots__ = ("controller", "nh", "root_nh")
 
-    def __init__(self, controller: ControllerBase, nh):
+    def __init__(self, controller: ControllerBase, nh, root_nh=None):
+        self.root_nh = root_nh
         self.controller, self.nh = controller, nh
 
 
@@ -522,19 +523,25 @@ class ControllerManager:
             raise ControllerLoadError(f"cannot load controller {name!r}: {exc}") from exc
         ctrl.name = name
         ctrl.type_name = type_name
+        # The controller's root handle is its own, so unloading it unregisters the topics it
+        # subscribed or advertised there (e.g. /franka_robot/teleop_cmd, /joint_states).
+        scoped = getattr(self._root_nh, "scoped", None)
+        root = scoped() if callable(scoped) else self._root_nh
         try:
-            ctrl._do_init(self._hw, self._root_nh, nh)
+            ctrl._do_init(self._hw, root, nh)
         except Exception as exc:  # noqa: BLE001 - any failure of user init refuses the load
             try:
                 self._hw.clear_claims()
             finally:
                 self._shutdown_nh(nh)
+                if root is not self._root_nh:
+                    self._shutdown_nh(root)
             logger.debug("init of controller %r raised", name, exc_info=exc)
             raise ControllerLoadError(
                 f"cannot load controller {name!r} ({type_name}): init failed: {_exc_text(exc)}"
             ) from exc
         with self._ctrl_lock:
-            self._controllers[name] = _Entry(ctrl, nh)
+            self._controllers[name] = _Entry(ctrl, nh, root if root is not self._root_nh else None)
 
     def _unload_locked(self, name: str) -> None:
         entry = self._controllers.get(name) if isinstance(name, str) else None
@@ -545,6 +552,8 @@ class ControllerManager:
         with self._ctrl_lock:
             del self._controllers[name]
         self._shutdown_nh(entry.nh)
+        if entry.root_nh is not None:
+            self._shutdown_nh(entry.root_nh)
 
     @staticmethod
     def _shutdown_nh(nh) -> None:

@@ -35,6 +35,11 @@ class NodeHandleBase:
     def child(self, sub: str) -> NodeHandleBase:  # pragma: no cover - implemented below
         raise NotImplementedError
 
+    def scoped(self) -> NodeHandleBase:  # pragma: no cover - implemented below
+        """A handle on the same namespace whose subscribers and publishers are its own, so
+        ``shutdown`` of it unregisters exactly those (the manager gives one to each controller)."""
+        raise NotImplementedError
+
     def get_param(self, name: str, default=_MISSING):
         raise NotImplementedError  # pragma: no cover
 
@@ -63,6 +68,9 @@ class RosNodeHandle(NodeHandleBase):
 
     def child(self, sub: str) -> RosNodeHandle:
         return RosNodeHandle(self.resolve(sub))
+
+    def scoped(self) -> RosNodeHandle:
+        return RosNodeHandle(self.namespace)
 
     def get_param(self, name: str, default=_MISSING):
         import rospy
@@ -137,9 +145,13 @@ class FakeNodeHandle(NodeHandleBase):
         super().__init__(namespace)
         self.params = params if params is not None else {}
         self.bus = bus if bus is not None else _FakeBus()
+        self._owned: list = []
 
     def child(self, sub: str) -> FakeNodeHandle:
         return FakeNodeHandle(self.resolve(sub), self.params, self.bus)
+
+    def scoped(self) -> FakeNodeHandle:
+        return FakeNodeHandle(self.namespace, self.params, self.bus)
 
     def get_param(self, name: str, default=_MISSING):
         key = self.resolve(name)
@@ -164,7 +176,9 @@ class FakeNodeHandle(NodeHandleBase):
     def subscribe(self, topic, msg_type, callback, queue_size=10):
         t = self.resolve(topic)
         self.bus.subscribers.setdefault(t, []).append(callback)
-        return _FakeSubscriber(self.bus, t, callback)
+        sub = _FakeSubscriber(self.bus, t, callback)
+        self._owned.append(sub)
+        return sub
 
     def advertise(self, topic, msg_type, queue_size=10, latch=False):
         return _FakePublisher(self.bus, self.resolve(topic))
@@ -177,4 +191,6 @@ class FakeNodeHandle(NodeHandleBase):
         return self.bus.published.get(self.resolve(topic), [])
 
     def shutdown(self) -> None:
-        pass
+        for sub in self._owned:
+            sub.unregister()
+        self._owned = []

@@ -246,6 +246,7 @@ class TopicCommandController(ControllerBase):
         self._running = False
         self._table = CommandTable()
         self._commands = RealtimeBuffer()
+        self._callback_lock = threading.Lock()
         self._applied = np.zeros(NUM_JOINTS, dtype=np.int64)
         self.goal_seq = 0
         self.rejected = 0  # messages rejected so far (tests, diagnostics)
@@ -273,11 +274,15 @@ class TopicCommandController(ControllerBase):
         try:
             goal = type(self).parse(msg, self.limits)
         except CommandError as exc:
-            self.rejected += 1
-            self.last_rejection = str(exc)
+            with self._callback_lock:
+                self.rejected += 1
+                self.last_rejection = str(exc)
             LOGGER.warning("%s: rejected command on %s: %s", label, self.command_topic, exc)
             return
-        self._commands.write(self._merge(goal))
+        # rospy runs one callback thread per publisher connection: merge and hand over under
+        # one lock, so snapshots reach the loop in the order of their sequence numbers.
+        with self._callback_lock:
+            self._commands.write(self._merge(goal))
 
     def _merge(self, goal):
         return self._table.merge(goal.joints, *self._goal_values(goal))
