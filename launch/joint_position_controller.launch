@@ -12,6 +12,7 @@
   <arg name="cutoff_frequency" default="100"/>
   <arg name="publish_rate" default="30"/>
   <arg name="rviz" default="false"/>
+  <arg name="sim_config" default="$(find franka_robot_controller_pi)/config/franka_sim.yaml"/>
 
   <include file="$(find franka_robot_controller_pi)/launch/franka_sim.launch">
     <arg name="robot_ip" value="$(arg robot_ip)"/>
@@ -23,6 +24,7 @@
     <arg name="cutoff_frequency" value="$(arg cutoff_frequency)"/>
     <arg name="publish_rate" value="$(arg publish_rate)"/>
     <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="sim_config" value="$(arg sim_config)"/>
   </include>
   <node name="controller_spawner" pkg="franka_robot_controller_pi" type="spawner" output="screen"
         args="$(arg controller)"/>

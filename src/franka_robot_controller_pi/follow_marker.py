@@ -112,7 +112,7 @@ class FollowLogic:
         velocity_deg_s: float = DEFAULT_VELOCITY_DEG_S,
         link: str = "panda_hand",
         ik_timeout: float = 0.05,
-        avoid_limits_margin: float = 0.0,
+        avoid_limits_margin: float = 0.001,
         model: kinematics.PandaKinematics | None = None,
     ):
         if link not in IK_LINKS:
@@ -243,7 +243,7 @@ class FollowMarkerNode:
             velocity_deg_s=float(rospy.get_param("~velocity", DEFAULT_VELOCITY_DEG_S)),
             link=str(rospy.get_param("~link", "panda_hand")),
             ik_timeout=float(rospy.get_param("~ik_timeout", 0.05)),
-            avoid_limits_margin=float(rospy.get_param("~avoid_limits_margin", 0.0)),
+            avoid_limits_margin=float(rospy.get_param("~avoid_limits_margin", 0.001)),
         )
         self._use_marker = bool(rospy.get_param("~interactive_marker", True))
         self._marker_scale = float(rospy.get_param("~marker_scale", 0.2))

@@ -313,6 +313,13 @@ def load_sim_config(
 
 # -- the hardware --------------------------------------------------------------------------------
 
+#: Above this joint speed (rad/s, measured or desired) the arm counts as moving: no motion may
+#: start (about 0.06 deg/s; the simulated arm at rest is below 1e-6).
+MOVING_VELOCITY = 1e-3
+#: Hold targets are kept this far (rad) inside the FCI position limits.
+HOLD_LIMIT_MARGIN = 1e-5
+
+
 @dataclass(frozen=True)
 class StoppingViolation(fci.Violation):
     """joint_motion_generator_position_limits_violation raised early: the commanded signal is still
@@ -401,6 +408,9 @@ class FrankaSimHW(RobotHW):
         self._tau_max = np.asarray(lim.tau_max, dtype=float)
         self._q_lo = np.asarray(lim.q_min, dtype=float)
         self._q_hi = np.asarray(lim.q_max, dtype=float)
+        # Hold and resync targets stay a hair inside the limits (the measured check has no slack).
+        self._hold_lo = self._q_lo + HOLD_LIMIT_MARGIN
+        self._hold_hi = self._q_hi - HOLD_LIMIT_MARGIN
         self._a_brake = np.asarray(lim.ddq_max, dtype=float)
         self._brake_step = self._a_brake * dt
         self._half_inv_a = 0.5 / self._a_brake
@@ -595,9 +605,9 @@ class FrankaSimHW(RobotHW):
         if v.any():
             v_n = v - np.sign(v) * np.minimum(np.abs(v), self._brake_step)
             q_n = self._q_d + v_n * self.dt
-            clipped = (q_n < self._q_lo) | (q_n > self._q_hi)
+            clipped = (q_n < self._hold_lo) | (q_n > self._hold_hi)
             if clipped.any():
-                np.clip(q_n, self._q_lo, self._q_hi, out=q_n)
+                np.clip(q_n, self._hold_lo, self._hold_hi, out=q_n)
                 v_n[clipped] = 0.0
             ddq_n = (v_n - v) / self.dt
         else:
@@ -653,9 +663,9 @@ class FrankaSimHW(RobotHW):
         if not from_command:
             self._q_d[:] = self._q
             self._dq_d[:] = self._dq
-        clipped = (self._q_d < self._q_lo) | (self._q_d > self._q_hi)
+        clipped = (self._q_d < self._hold_lo) | (self._q_d > self._hold_hi)
         if clipped.any():
-            np.clip(self._q_d, self._q_lo, self._q_hi, out=self._q_d)
+            np.clip(self._q_d, self._hold_lo, self._hold_hi, out=self._q_d)
             self._dq_d[clipped] = 0.0
         self._ddq_d[:] = 0.0
         self._holding = True
@@ -698,7 +708,7 @@ class FrankaSimHW(RobotHW):
     def _resync(self) -> None:
         """A new motion starts here: processor and target at the measured q, at rest; position
         command := measured q, velocity and effort commands := 0."""
-        np.clip(self._q, self._q_lo, self._q_hi, out=self._q_d)
+        np.clip(self._q, self._hold_lo, self._hold_hi, out=self._q_d)
         self._dq_d[:] = 0.0
         self._ddq_d[:] = 0.0
         self.processor.reset(self._q_d)
@@ -720,13 +730,31 @@ class FrankaSimHW(RobotHW):
         arm = set(JOINT_NAMES)
         return {ir.hardware_interface for ir in claims if set(ir.resources) & arm}
 
+    def is_moving(self) -> bool:
+        """Whether the arm or its desired state is moving (a stop still braking counts)."""
+        return self._moving_message() is not None
+
+    def _moving_message(self) -> Optional[str]:
+        dq, dq_d = np.abs(self._dq), np.abs(self._dq_d)
+        if dq.max() <= MOVING_VELOCITY and dq_d.max() <= MOVING_VELOCITY:
+            return None
+        i = int(np.argmax(np.maximum(dq, dq_d)))
+        return (f"{JOINT_NAMES[i]} is moving at {self._dq[i]:.4f} rad/s (desired {self._dq_d[i]:.4f} rad/s); "
+                f"a motion starts at rest: stop the running controller and let the arm come to rest first")
+
     def prepare_switch(self, start: list, stop: list) -> Optional[str]:
-        """Refuse to start a commanding controller while the robot is in reflex."""
+        """Refuse to start a commanding controller while the robot is in reflex, or while the
+        arm is moving: a new motion starts from the current state at rest (dq = ddq = 0), so
+        starting one mid-motion would be a velocity step the arm cannot follow."""
+        commanding = [i for i in start if self._arm_interfaces(i.claimed_resources) & _COMMAND_INTERFACES]
+        if not commanding:
+            return None
         if self._in_reflex:
-            for info in start:
-                if self._arm_interfaces(info.claimed_resources) & _COMMAND_INTERFACES:
-                    return (f"the robot is in reflex ({', '.join(sorted(self.current_errors.active))}); "
-                            f"run error recovery before starting {info.name!r}")
+            return (f"the robot is in reflex ({', '.join(sorted(self.current_errors.active))}); "
+                    f"run error recovery before starting {commanding[0].name!r}")
+        moving = self._moving_message()
+        if moving is not None:
+            return f"cannot start {commanding[0].name!r}: {moving}"
         return None
 
     def do_switch(self, start: list, stop: list) -> None:

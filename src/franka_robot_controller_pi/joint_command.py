@@ -122,6 +122,11 @@ def _fmt(x: float) -> str:
     return f"{x:.6g}"
 
 
+#: Goals must stay this far (rad) inside the FCI position limits: a goal exactly at a limit
+#: would be reached with a rounding error beyond it, which the robot answers with a reflex.
+GOAL_LIMIT_MARGIN = 1e-4
+
+
 def parse_position_command(msg, limits: JointLimits = FCI_LIMITS) -> PositionGoal:
     """Validate a JointState position command; raise CommandError naming every problem."""
     joints, names = _names(msg)
@@ -135,11 +140,12 @@ def parse_position_command(msg, limits: JointLimits = FCI_LIMITS) -> PositionGoa
     v = _numbers(velocities, "velocity") if speed_given else np.full(len(names), DEFAULT_SPEED)
     problems = []
     for k, (j, name) in enumerate(zip(joints, names)):
-        lo, hi = float(limits.q_min[j]), float(limits.q_max[j])
+        lo, hi = float(limits.q_min[j]) + GOAL_LIMIT_MARGIN, float(limits.q_max[j]) - GOAL_LIMIT_MARGIN
         if not math.isfinite(q[k]):
             problems.append(f"{name} goal is {q[k]}")
         elif not lo <= q[k] <= hi:
-            problems.append(f"{name} goal {_fmt(q[k])} rad is outside its limits [{lo}, {hi}]")
+            problems.append(f"{name} goal {_fmt(q[k])} rad is outside [{_fmt(lo)}, {_fmt(hi)}] "
+                            f"(its FCI limits less {GOAL_LIMIT_MARGIN} rad)")
         vmax = float(limits.dq_max[j])
         if not math.isfinite(v[k]):
             problems.append(f"{name} speed is {v[k]}")

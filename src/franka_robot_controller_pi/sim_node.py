@@ -83,6 +83,7 @@ class FrankaControlLoop:
         self.time = 0.0
         self._recover = threading.Event()
         self._recovered = threading.Event()
+        self.stopped = threading.Event()  # set when the loop has ended: waits on it give up
         self.stopped_by_reflex: list = []
         self.reflex_count = 0
         hw.on_reflex = self._on_reflex
@@ -106,11 +107,27 @@ class FrankaControlLoop:
         self.hw.write(time, period)
         self.hw.step()
 
+    def wait_for_rest(self, timeout: float) -> bool:
+        """From another thread: wait (wall clock) until the arm is at rest; False on timeout or
+        when the loop stops."""
+        is_moving = getattr(self.hw, "is_moving", None)
+        end = _time.monotonic() + timeout
+        while callable(is_moving) and is_moving():
+            if _time.monotonic() > end or self.stopped.is_set():
+                return False
+            _time.sleep(0.005)
+        return True
+
     def request_recovery(self, timeout: float = 5.0) -> bool:
         """From another thread: clear the errors between two cycles; False if the loop did not run."""
         self._recovered.clear()
         self._recover.set()
-        return self._recovered.wait(timeout)
+        end = _time.monotonic() + timeout
+        while not self._recovered.wait(0.05):
+            if self.stopped.is_set() or _time.monotonic() > end:
+                self._recover.clear()
+                return False
+        return True
 
 
 class ErrorRecoveryServer:
@@ -142,6 +159,11 @@ class ErrorRecoveryServer:
             return
         restart = [n for n in loop.stopped_by_reflex if n in loop.cm.loaded_names()]
         loop.stopped_by_reflex = []
+        if restart and not loop.wait_for_rest(self._timeout):
+            log.error("error_recovery: errors cleared, but the arm did not come to rest within %.1f s; "
+                      "not restarting %s", self._timeout, ", ".join(restart))
+            self._server.set_aborted(result, "arm still moving; controllers not restarted")
+            return
         if restart:
             res = loop.cm.switch_controller(restart, [], 2, False, self._timeout)
             if not res.ok:
@@ -214,6 +236,7 @@ def main(argv=None) -> int:
                     clock_msg.clock = rospy.Time.from_sec(t)
                     clock_pub.publish(clock_msg)
     finally:
+        loop.stopped.set()
         services.shutdown()
         cm.stop_all(loop.time)
         hw.close()

@@ -10,6 +10,7 @@ from sensor_msgs.msg import JointState
 
 from franka_robot_controller_pi.joint_command import (
     DEFAULT_SPEED,
+    GOAL_LIMIT_MARGIN,
     MAX_DURATION,
     CommandError,
     CommandTable,
@@ -31,7 +32,8 @@ VALID_POSITION = [
     ("all joints", js(J, [0, -0.5, 0, -2, 0, 1.5, 0.7], [0.1] * 7)),
     ("subset any order", js([J[3], J[0]], [-1.0, 0.5], [0.2, 0.3])),
     ("empty velocity: 1 deg/s", js([J[1]], [0.2])),
-    ("at the limits", js([J[3], J[5]], [FCI_LIMITS.q_min[3], FCI_LIMITS.q_max[5]], [2.175, 2.61])),
+    ("at the limits less the margin", js([J[3], J[5]], [FCI_LIMITS.q_min[3] + GOAL_LIMIT_MARGIN,
+                                                       FCI_LIMITS.q_max[5] - GOAL_LIMIT_MARGIN], [2.175, 2.61])),
     ("effort ignored", js([J[0]], [0.1], [0.1], [1, 2, 3])),
     ("tuples and numpy numbers", JointState(name=(J[2],), position=(np.float32(0.25),), velocity=(np.int64(1),))),
 ]
@@ -64,13 +66,14 @@ INVALID_POSITION = [
     ("velocity length", js([J[0], J[1]], [0.0, 0.1], [0.1]), "velocity has 1 entries but name has 2"),
     ("NaN goal", js([J[0]], [float("nan")]), "panda_joint1 goal is nan"),
     ("inf goal", js([J[0]], [float("inf")]), "panda_joint1 goal is inf"),
-    ("goal above limit", js([J[0]], [2.9]), "outside its limits"),
+    ("goal above limit", js([J[0]], [2.9]), "is outside [-2.8972, 2.8972] (its FCI limits less 0.0001 rad)"),
+    ("goal exactly at the limit", js([J[0]], [FCI_LIMITS.q_max[0]]), "panda_joint1 goal 2.8973 rad is outside"),
     ("J4 goal 0 (outside)", js([J[3]], [0.0]), "panda_joint4 goal 0 rad is outside"),
     ("J4 just below q_min", js([J[3]], [-3.0719]), "panda_joint4 goal -3.0719 rad is outside"),
-    ("J2 just below q_min", js([J[1]], [-1.7629]), "outside its limits [-1.7628, 1.7628]"),
-    ("J6 just below q_min", js([J[5]], [-0.02]), "outside its limits [-0.0175, 3.7525]"),
+    ("J2 just below q_min", js([J[1]], [-1.7629]), "outside [-1.7627, 1.7627]"),
+    ("J6 just below q_min", js([J[5]], [-0.02]), "outside [-0.0174, 3.7524]"),
     ("J4 paper typo limit", js([J[3]], [-3.05]), None),  # inside FCI [-3.0718, ...]: valid
-    ("degrees by mistake", js([J[0]], [45.0]), "outside its limits"),
+    ("degrees by mistake", js([J[0]], [45.0]), "FCI limits less"),
     ("zero speed", js([J[0]], [0.0], [0.0]), "speed 0 rad/s is not in (0, 2.175]"),
     ("negative speed", js([J[0]], [0.0], [-0.1]), "is not in (0"),
     ("speed above dq_max", js([J[4]], [0.0], [2.7]), "is not in (0, 2.61]"),

@@ -7,7 +7,10 @@ trajectory, no smoothing.  What keeps the arm safe is the FCI layer below (rate 
 necessary-condition checks, reflexes), which this controller exposes on purpose; the
 experiments use it for the paper's direct-step runs.  Malformed messages (wrong
 length, NaN/inf) are rejected here with one log line; out-of-limit values are
-forwarded, and the simulated robot answers them with a reflex, as the real one does.
+forwarded to the FCI layer, which treats them as the real robot does: with rate limiting on,
+a velocity above dq_max is limited to the (reduced) limit and a position beyond a joint
+limit ends in a reflex before the limit; with rate limiting off, any jump the arm cannot
+follow is a reflex.
 """
 
 from __future__ import annotations
@@ -17,22 +20,18 @@ import math
 
 import numpy as np
 
-from ..controller_interface import ControllerBase, ControllerError
+from ..controller_interface import ControllerBase
 from ..hardware_interface import PositionJointInterface, VelocityJointInterface
-from ..limits import JOINT_NAMES
 from ..realtime_buffer import RealtimeBuffer
+from .base import param_joint_names
 
 log = logging.getLogger("franka_robot_controller_pi.controllers")
 
 
-def read_joint_names(nh, param: str = "joint_names") -> list:
-    """The controller's joint list: exactly the 7 Panda arm joints (franka_hw: all or none)."""
-    names = nh.get_param(param, list(JOINT_NAMES))
-    if not isinstance(names, (list, tuple)) or list(names) != list(JOINT_NAMES):
-        raise ControllerError(
-            f"parameter {nh.resolve(param)} must list the 7 arm joints {list(JOINT_NAMES)} in order, got {names!r}"
-        )
-    return list(names)
+def read_joint_names(nh) -> list:
+    """The controller's joint list: the 7 Panda arm joints (franka_hw: all or none); the
+    command vector is in panda_joint1..7 order."""
+    return param_joint_names(nh)
 
 
 class _ForwardController(ControllerBase):
