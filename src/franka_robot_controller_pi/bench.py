@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import math
 import os
 import platform
 import subprocess
@@ -128,9 +129,12 @@ def bench_realtime(seconds: float) -> dict:
         periods = []
         n = int(seconds * 1000)
         t_start = time.perf_counter()
+        missed_total = 0
         for _ in range(n):
             t, period = clock.next()
-            loop.cycle(t, period)
+            missed = min(50, max(0, int(round(period / 1e-3)) - 1))  # as the node: late = lost packets
+            missed_total += missed
+            loop.cycle(t, period, missed)
             periods.append(period)
         wall = time.perf_counter() - t_start
         p = np.array(periods[1:]) * 1e3
@@ -140,6 +144,8 @@ def bench_realtime(seconds: float) -> dict:
             "period_ms": percentiles(p),
             "deviation_ms": percentiles(dev),
             "overruns": int(np.sum(p > 2.0)),
+            "missed": missed_total,
+            "reflexes": loop.reflex_count,
         }
     finally:
         hw.close()
@@ -221,6 +227,67 @@ def bench_teleop_latency(trials: int) -> dict:
         hw.close()
 
 
+def bench_ik(n: int) -> dict:
+    """IK solve time and success on ``n`` random reachable poses of panda_hand, ours beside
+    PyBullet's calculateInverseKinematics on the same poses and seeds.  Success: position
+    error <= 0.1 mm, orientation error <= 0.1 deg, and the solution inside the FCI limits."""
+    import pybullet
+    from pybullet_utils.bullet_client import BulletClient
+
+    from .description import panda_urdf_path
+    from .kinematics import PandaKinematics, matrix_to_quaternion, rotation_log
+    from .limits import FCI_LIMITS, START_POSE
+
+    kin = PandaKinematics()
+    rng = np.random.default_rng(7)
+    lo, hi = FCI_LIMITS.q_min, FCI_LIMITS.q_max
+    qs = rng.uniform(lo, hi, size=(n, 7))
+
+    def ok(q, target):
+        q = np.asarray(q, dtype=float)
+        if not (np.all(np.isfinite(q)) and np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9)):
+            return False
+        T = kin.pose("panda_hand", q)
+        pos = np.linalg.norm(T[:3, 3] - target[:3, 3])
+        ang = np.linalg.norm(rotation_log(T[:3, :3].T @ target[:3, :3]))
+        return pos <= 1e-4 and math.degrees(ang) <= 0.1
+
+    client = BulletClient(connection_mode=pybullet.DIRECT)
+    robot = client.loadURDF(panda_urdf_path(), useFixedBase=True)
+    index = {client.getJointInfo(robot, i)[12].decode(): i for i in range(client.getNumJoints(robot))}
+    hand = index["panda_hand"]
+    arm = [index[f"panda_link{i}"] for i in range(1, 8)]
+    movable = [i for i in range(client.getNumJoints(robot)) if client.getJointInfo(robot, i)[2] != pybullet.JOINT_FIXED]
+    out = {}
+    try:
+        for seed_name in ("seed = solution + U(-0.2, 0.2) rad", "seed = start pose"):
+            ours_t, ours_ok, pb_t, pb_ok = [], 0, [], 0
+            for q in qs:
+                target = kin.pose("panda_hand", q)
+                seed = (np.clip(q + rng.uniform(-0.2, 0.2, 7), lo, hi) if seed_name.startswith("seed = solution")
+                        else START_POSE.copy())
+                t0 = time.perf_counter()
+                res = kin.solve_ik(target, seed, "panda_hand", timeout=0.05)
+                ours_t.append(time.perf_counter() - t0)
+                ours_ok += bool(res.success) and ok(res.q, target)
+                for i, j in enumerate(arm):
+                    client.resetJointState(robot, j, seed[i])
+                quat = matrix_to_quaternion(target[:3, :3])  # (x, y, z, w)
+                t0 = time.perf_counter()
+                sol = client.calculateInverseKinematics(robot, hand, target[:3, 3].tolist(), list(quat),
+                                                        maxNumIterations=100, residualThreshold=1e-6)
+                pb_t.append(time.perf_counter() - t0)
+                q_pb = [sol[movable.index(j)] for j in arm]
+                pb_ok += ok(q_pb, target)
+            out[seed_name] = {
+                "ours": percentiles(np.array(ours_t) * 1e3) | {"success": ours_ok / n},
+                "pybullet": percentiles(np.array(pb_t) * 1e3) | {"success": pb_ok / n},
+            }
+    finally:
+        client.disconnect()
+    return out
+
+
 def machine() -> str:
     try:
         cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")), "")
@@ -265,6 +332,8 @@ def report(res: dict, args) -> str:
         f"| real-time period deviation from 1 ms p50 / p99 / max | {r['deviation_ms']['median']:.3f} / "
         f"{r['deviation_ms']['p99']:.3f} / {r['deviation_ms']['max']:.3f} ms | p99 ≤ 0.3 ms |",
         f"| real-time cycles longer than 2 ms | {r['overruns']} | |",
+        f"| robot milliseconds without a command (late cycles, stepped as lost packets) | {r['missed']} | |",
+        f"| reflexes during the real-time run | {r['reflexes']} | 0 |",
         "",
         "Cost of one cycle, µs:",
         "",
@@ -297,7 +366,21 @@ def report(res: dict, args) -> str:
         "|---|---|---|",
         f"| {lat['median']:.3f} | {lat['p99']:.3f} | {lat['max']:.3f} |",
         "",
+        "## Inverse kinematics",
+        "",
+        f"{args.ik} random configurations inside the FCI limits; target = FK of panda_hand; success = position "
+        "error ≤ 0.1 mm, orientation error ≤ 0.1°, solution inside the FCI limits. Ours: "
+        "`PandaKinematics.solve_ik` (50 ms budget, restarts). PyBullet: `calculateInverseKinematics` "
+        "(100 iterations, started from the same seed). Solve time in ms (goal: our median ≤ 2 ms).",
+        "",
+        "| seed | solver | success | median | p99 | max |",
+        "|---|---|---|---|---|---|",
     ]
+    for seed_name, by in res["ik"].items():
+        for solver, d in by.items():
+            lines.append(f"| {seed_name} | {solver} | {100 * d['success']:.1f} % | {d['median']:.3f} | "
+                         f"{d['p99']:.3f} | {d['max']:.3f} |")
+    lines.append("")
     return "\n".join(lines)
 
 
@@ -307,9 +390,10 @@ def main(argv=None) -> int:
     ap.add_argument("--cycles", type=int, default=10000, help="cycles for the cycle-cost and manager figures")
     ap.add_argument("--seconds", type=float, default=5.0, help="duration of the real-time loop run")
     ap.add_argument("--trials", type=int, default=200, help="teleop latency trials")
+    ap.add_argument("--ik", type=int, default=1000, help="IK poses")
     args = ap.parse_args(argv)
-    if args.cycles < 100 or not (0.5 <= args.seconds <= 600) or args.trials < 1:
-        print("bench: need --cycles >= 100, 0.5 <= --seconds <= 600, --trials >= 1", file=sys.stderr)
+    if args.cycles < 100 or not (0.5 <= args.seconds <= 600) or args.trials < 1 or args.ik < 1:
+        print("bench: need --cycles >= 100, 0.5 <= --seconds <= 600, --trials >= 1, --ik >= 1", file=sys.stderr)
         return 2
     res = {}
     print("bench: cycle cost and simulated-time speed ...", flush=True)
@@ -320,6 +404,8 @@ def main(argv=None) -> int:
     res["manager"] = bench_manager(args.cycles)
     print("bench: teleop latency ...", flush=True)
     res["latency"] = bench_teleop_latency(args.trials)
+    print("bench: inverse kinematics ...", flush=True)
+    res["ik"] = bench_ik(args.ik)
     text = report(res, args)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     with open(args.out, "w") as fh:

@@ -518,8 +518,12 @@ class FrankaSimHW(RobotHW):
         self._tau[:] = tau
         self._fill_state()
 
-    def write(self, time: float, period: float) -> list:
-        """One FCI cycle; returns the violations that caused a reflex in this cycle (usually [])."""
+    def write(self, time: float, period: float, lost: bool = False) -> list:
+        """One FCI cycle; returns the violations that caused a reflex in this cycle (usually []).
+
+        ``lost=True``: no command packet arrived this millisecond (the control loop was late);
+        the robot extrapolates the last commanded state, as it does for injected packet loss.
+        """
         q, dq = self._q, self._dq
         if self._in_reflex or self._holding:
             if not self._in_reflex:
@@ -530,7 +534,7 @@ class FrankaSimHW(RobotHW):
             return []
 
         mode = self._active_mode
-        lost = self._loss is not None and self._loss.lost(self._loss_cycle)
+        lost = lost or (self._loss is not None and self._loss.lost(self._loss_cycle))
         self._loss_cycle += 1
         self._count_received(not lost)
         tau_eff = None

@@ -27,6 +27,9 @@ from .clocks import RealTimeClock, SimTimeClock
 log = logging.getLogger("franka_robot_controller_pi.franka_control")
 
 DT = 1e-3
+#: At most this many robot milliseconds are stepped for one late cycle (20 lost packets in a row
+#: already end the motion with communication_constraints_violation).
+MAX_MISSED = 50
 
 
 @dataclass(frozen=True)
@@ -96,12 +99,21 @@ class FrankaControlLoop:
         if stopped:
             self.stopped_by_reflex = list(stopped)
 
-    def cycle(self, time: float, period: float) -> None:
+    def cycle(self, time: float, period: float, missed: int = 0) -> None:
+        """One control cycle.  ``missed``: robot milliseconds that passed without a command
+        because the loop was late (real-time mode); the robot steps through them on its own,
+        extrapolating the last command as libfranka does for lost packets, so the physics stays
+        on the wall clock and the controller's measured ``period`` matches what happened."""
         self.time = time
         if self._recover.is_set():
             self._recover.clear()
             self.hw.clear_errors()
             self._recovered.set()
+        for k in range(missed):
+            t_k = time - (missed - k) * DT
+            self.hw.read(t_k, DT)
+            self.hw.write(t_k, DT, lost=True)
+            self.hw.step()
         self.hw.read(time, period)
         self.cm.update(time, period)
         self.hw.write(time, period)
@@ -227,7 +239,9 @@ def main(argv=None) -> int:
     try:
         while not rospy.is_shutdown():
             t, period = clock.next()
-            loop.cycle(t, period)
+            # Real time: a late cycle means robot milliseconds without a command (lost packets).
+            missed = 0 if cfg.sim_time else min(MAX_MISSED, max(0, int(round(period / DT)) - 1))
+            loop.cycle(t, period, missed)
             if clock_pub is not None:
                 now = _time.perf_counter()
                 # /clock at every cycle, but at most 1 kHz of wall time when running fast.

@@ -79,3 +79,34 @@ def test_no_motion_starts_while_the_arm_moves(rig):
     run(0.01)
     assert cm.get_controller(VEL).state == "running"
     assert loop.reflex_count == 0
+
+
+@pytest.mark.parametrize("rate_limiting", [True, False])
+def test_a_late_cycle_is_lost_packets_not_a_jump(rate_limiting):
+    """Real-time mode: a cycle 4 ms late passes period = 4 ms to the controller and the robot
+    steps through the 3 missed milliseconds extrapolating the command: no reflex either way."""
+    hw = FrankaSimHW(load_sim_config(overrides={"rate_limiting": rate_limiting}))
+    try:
+        cm, nh = build(hw, [TRAP], [TRAP])
+        loop = FrankaControlLoop(hw, cm)
+        t = 0.0
+        for _ in range(5):
+            t += 1e-3
+            loop.cycle(t, 1e-3)
+        nh.publish(TOPIC, JointState(name=["panda_joint1"], position=[0.5], velocity=[0.2]))
+        for _ in range(600):
+            t += 1e-3
+            loop.cycle(t, 1e-3)
+        t_sim = hw.robot_state.time
+        t += 4e-3
+        loop.cycle(t, 4e-3, missed=3)
+        assert hw.robot_state.time == pytest.approx(t_sim + 4e-3)
+        for _ in range(100):
+            t += 1e-3
+            loop.cycle(t, 1e-3)
+        assert loop.reflex_count == 0, hw.last_violations
+        t += 26e-3
+        loop.cycle(t, 26e-3, missed=25)  # 25 lost packets in a row: the robot gives up
+        assert "communication_constraints_violation" in hw.current_errors
+    finally:
+        hw.close()
