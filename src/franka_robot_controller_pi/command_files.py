@@ -30,6 +30,7 @@ import os
 import re
 from dataclasses import dataclass
 
+from .joint_command import MAX_DURATION
 from .limits import FCI_LIMITS, JOINT_NAMES, NUM_JOINTS, JointLimits
 
 PACKAGE = "franka_robot_controller_pi"
@@ -37,7 +38,7 @@ POSITION_FILE = "config/commands.txt"
 VELOCITY_FILE = "config/vel_commands.txt"
 
 #: Longest accepted duration of one velocity command, in seconds.
-MAX_DURATION_S = 60.0
+MAX_DURATION_S = MAX_DURATION  # the controllers accept the same (joint_command.MAX_DURATION)
 #: Files larger than this are refused unread (they are hand-written lists).
 MAX_FILE_BYTES = 1 << 20
 

@@ -279,7 +279,7 @@ def test_velocity_menu_one_joint_checks_duration_against_the_range():
     text = "\n".join(out)
     assert code == 0
     assert "200 is outside [-124.61, 124.61] deg/s" in text
-    assert "-1 is outside (0.00, 60.00] s" in text
+    assert "-1 is outside (0.00, 300.00] s" in text
     assert "more than its whole range" in text
     assert sent[0][0].commands == (VelocityCommand(0, 100.0, 0.5),)
 
@@ -358,7 +358,7 @@ def test_position_argument_refusals(argv, needle):
         (["--joint", "1", "--velocity", "5"], "needs --velocity DEG_S and --duration S"),
         (["--velocity", "5"], "need --joint"),
         (["--joint", "1", "--velocity", "500", "--duration", "1"], "[-124.61, 124.61] deg/s"),
-        (["--joint", "1", "--velocity", "5", "--duration", "0"], "(0, 60] s"),
+        (["--joint", "1", "--velocity", "5", "--duration", "0"], "(0, 300] s"),
     ],
 )
 def test_velocity_argument_refusals(argv, needle):
