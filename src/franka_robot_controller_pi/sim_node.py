@@ -130,6 +130,28 @@ class FrankaControlLoop:
             _time.sleep(0.005)
         return True
 
+    def recover(self, timeout: float = 5.0) -> tuple:
+        """franka_control's error recovery, from another thread; returns (ok, one-line message).
+
+        No error: succeed at once (franka_ros#316).  In a reflex: clear the errors between two
+        cycles, wait for the arm to come to rest, then restart the controllers the reflex
+        stopped with a STRICT switch; fail, saying why, if any step does not happen in time.
+        """
+        if not self.hw.has_errors():
+            return True, "no error to recover from"
+        if not self.request_recovery(timeout):
+            return False, f"the control loop did not run within {timeout:g} s; errors not cleared"
+        restart = [n for n in self.stopped_by_reflex if n in self.cm.loaded_names()]
+        self.stopped_by_reflex = []
+        if restart and not self.wait_for_rest(timeout):
+            return False, (f"errors cleared, but the arm did not come to rest within {timeout:g} s; "
+                           f"not restarting {', '.join(restart)}")
+        if restart:
+            res = self.cm.switch_controller(restart, [], 2, False, timeout)
+            if not res.ok:
+                return False, f"errors cleared, but restarting {', '.join(restart)} failed: {res.message}"
+        return True, "errors cleared" + (f"; restarted {', '.join(restart)}" if restart else "")
+
     def request_recovery(self, timeout: float = 5.0) -> bool:
         """From another thread: clear the errors between two cycles; False if the loop did not run."""
         self._recovered.clear()
@@ -158,33 +180,12 @@ class ErrorRecoveryServer:
     def _execute(self, goal) -> None:
         from .msg import ErrorRecoveryResult
 
-        result = ErrorRecoveryResult()
-        loop = self._loop
-        if not loop.hw.has_errors():
-            # franka_ros#316: recovering with no error is not an error; succeed at once.
-            log.info("error_recovery: no error to recover from")
-            self._server.set_succeeded(result, "no error")
-            return
-        if not loop.request_recovery(self._timeout):
-            self._server.set_aborted(result, "control loop did not run; errors not cleared")
-            log.error("error_recovery: control loop did not run within %.1f s", self._timeout)
-            return
-        restart = [n for n in loop.stopped_by_reflex if n in loop.cm.loaded_names()]
-        loop.stopped_by_reflex = []
-        if restart and not loop.wait_for_rest(self._timeout):
-            log.error("error_recovery: errors cleared, but the arm did not come to rest within %.1f s; "
-                      "not restarting %s", self._timeout, ", ".join(restart))
-            self._server.set_aborted(result, "arm still moving; controllers not restarted")
-            return
-        if restart:
-            res = loop.cm.switch_controller(restart, [], 2, False, self._timeout)
-            if not res.ok:
-                log.error("error_recovery: errors cleared but restarting %s failed: %s",
-                          ", ".join(restart), res.message)
-                self._server.set_aborted(result, f"restart failed: {res.message}")
-                return
-        log.info("error_recovery: errors cleared%s", f"; restarted {', '.join(restart)}" if restart else "")
-        self._server.set_succeeded(result, "recovered")
+        ok, message = self._loop.recover(self._timeout)
+        (log.info if ok else log.error)("error_recovery: %s", message)
+        if ok:
+            self._server.set_succeeded(ErrorRecoveryResult(), message)
+        else:
+            self._server.set_aborted(ErrorRecoveryResult(), message)
 
 
 def main(argv=None) -> int:
