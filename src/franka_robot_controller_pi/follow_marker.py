@@ -208,6 +208,7 @@ def make_interactive_marker(T, frame: str = BASE_FRAME, scale: float = 0.2):
     box.color.r, box.color.g, box.color.b, box.color.a = 0.2, 0.6, 1.0, 0.8
     visual = InteractiveMarkerControl()
     visual.always_visible = True
+    visual.orientation.w = 1.0  # identity: a zero quaternion is invalid (RViz warns and guesses)
     visual.interaction_mode = InteractiveMarkerControl.MOVE_ROTATE_3D
     visual.markers.append(box)
     im.controls.append(visual)

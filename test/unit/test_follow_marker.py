@@ -194,5 +194,5 @@ def test_interactive_marker_message():
     assert len(im.controls) == 7
     for c in im.controls:
         o = c.orientation
-        assert abs(math.sqrt(o.x**2 + o.y**2 + o.z**2 + o.w**2) - 1.0) < 1e-12 or c.markers
+        assert abs(math.sqrt(o.x**2 + o.y**2 + o.z**2 + o.w**2) - 1.0) < 1e-12, c.name
     assert np.allclose(F.target_from_pose_stamped(_pose_stamped(T)), T, atol=1e-12)
