@@ -288,6 +288,16 @@ def check_joint_command(q_d, dq_d, ddq_d, dddq_d, limits: JointLimits, mode: str
     dq_d = np.asarray(dq_d, dtype=float)
     ddq_d = np.asarray(ddq_d, dtype=float)
     dddq_d = np.asarray(dddq_d, dtype=float)
+    # The 1 kHz fast path in a few array operations: every comparison with a NaN is False, so
+    # a non-finite sample never passes here and is sorted out below.
+    if (
+        (np.abs(dq_d) <= limits.dq_max).all()
+        and (np.abs(ddq_d) <= limits.ddq_max).all()
+        and (np.abs(dddq_d) <= limits.dddq_max).all()
+        and (q_d <= limits.q_max).all()
+        and (q_d >= limits.q_min).all()
+    ):
+        return []
     finite = np.isfinite(q_d) & np.isfinite(dq_d) & np.isfinite(ddq_d) & np.isfinite(dddq_d)
     above = q_d > limits.q_max
     below = q_d < limits.q_min

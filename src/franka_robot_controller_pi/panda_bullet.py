@@ -117,6 +117,7 @@ class _Body:
             raise RuntimeError(f"{urdf_path()}: expected 9 movable joints, found {len(self.dof_joints)}")
         self.arm_dof = [self.dof_joints.index(j) for j in self.arm]  # positions 0..6 in the 9-vector
         self.finger_dof = [self.dof_joints.index(j) for j in self.fingers]
+        self._urdf_order = self.arm_dof == list(range(7)) and self.finger_dof == [7, 8]
         self.link = link_by_name
         # Link frame in its centre-of-mass frame.  getLinkState's worldLinkFrame pose comes back
         # in single precision; the COM pose is double, so link frames are built from it.
@@ -132,6 +133,12 @@ class _Body:
 
     def full(self, q7: np.ndarray, fingers: float = FINGER_OPENING) -> list:
         """A 7-vector as PyBullet's 9-DOF list (fingers at ``fingers``)."""
+        if self._urdf_order:
+            # the Panda URDF's order: arm first, then the fingers (the 1 kHz path)
+            out = np.asarray(q7, dtype=float).tolist()
+            out.append(fingers)
+            out.append(fingers)
+            return out
         out = [0.0] * 9
         for k, i in enumerate(self.arm_dof):
             out[i] = float(q7[k])
