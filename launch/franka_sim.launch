@@ -8,6 +8,7 @@
   <arg name="rate_limiting" default="true" doc="libfranka's rate limiter on commands"/>
   <arg name="cutoff_frequency" default="100" doc="libfranka's low-pass filter cutoff, Hz (>= 1000: off)"/>
   <arg name="publish_rate" default="30" doc="joint_states / franka_states rate, Hz"/>
+  <arg name="clock_rate" default="200" doc="simulated time: /clock messages per wall second at most"/>
   <arg name="sim_config" default="$(find franka_robot_controller_pi)/config/franka_sim.yaml" doc="gains and fault injection"/>
   <arg name="load_gripper" default="false" doc="accepted for compatibility; unused"/>
   <arg name="robot_ip" default="" doc="accepted for compatibility; unused"/>
@@ -22,6 +23,7 @@
     <param name="gui" value="$(arg gui)"/>
     <param name="sim_time" value="$(arg sim_time)"/>
     <param name="speed" value="$(arg speed)"/>
+    <param name="clock_rate" value="$(arg clock_rate)"/>
     <param name="rate_limiting" value="$(arg rate_limiting)"/>
     <param name="cutoff_frequency" value="$(arg cutoff_frequency)"/>
     <param name="sim_config" value="$(arg sim_config)"/>

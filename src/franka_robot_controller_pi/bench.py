@@ -25,7 +25,7 @@ import yaml
 from .clocks import RealTimeClock, SimTimeClock
 from .limits import JOINT_NAMES
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 
 
 def _controller_params() -> dict:
@@ -288,6 +288,33 @@ def bench_ik(n: int) -> dict:
     return out
 
 
+def bench_node(seconds: float) -> dict:
+    """The real franka_control node in simulated time (speed 0, /clock published) with the
+    trapezoid controller moving: simulated seconds per wall second, read from /clock."""
+    import rospy
+    from rosgraph_msgs.msg import Clock
+
+    from .demo import RosSession, wait_for_controller
+
+    log = os.path.join(ROOT, ".ws", "bench_node_roslaunch.log")
+    with RosSession("joint_position_controller.launch", ["sim_time:=true", "speed:=0"], log) as session:
+        if not session.wait_for_master():
+            raise RuntimeError(f"bench: roslaunch did not come up; see {log}")
+        rospy.init_node("franka_bench", anonymous=True, disable_signals=True)
+        if not wait_for_controller("joint_position_controller_pi"):
+            raise RuntimeError(f"bench: the trapezoid controller did not start; see {log}")
+        pub = rospy.Publisher("/franka_robot/teleop_cmd", _joint_state([], [], []).__class__, queue_size=1,
+                              latch=True)
+        pub.publish(_joint_state(JOINT_NAMES, [1.5, 0.5, 1.5, -0.5, 1.5, 3.0, 1.5], [0.1] * 7))
+        c0 = rospy.wait_for_message("/clock", Clock, timeout=30.0).clock.to_sec()
+        w0 = time.perf_counter()
+        time.sleep(seconds)
+        c1 = rospy.wait_for_message("/clock", Clock, timeout=30.0).clock.to_sec()
+        w1 = time.perf_counter()
+        rospy.signal_shutdown("bench done")
+    return {"speed": (c1 - c0) / (w1 - w0), "wall": w1 - w0}
+
+
 def machine() -> str:
     try:
         cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")), "")
@@ -325,7 +352,10 @@ def report(res: dict, args) -> str:
         "",
         "| measure | value | goal |",
         "|---|---|---|",
-        f"| speed relative to real time | {c['speed']:.2f}x | ≥ 10x |",
+        f"| speed relative to real time, in-process loop | {c['speed']:.2f}x | ≥ 10x |",
+        f"| speed relative to real time, the franka_control node (speed:=0, /clock published, "
+        f"state controller and trapezoid moving 7 joints; {res['node']['wall']:.0f} s) | "
+        f"{res['node']['speed']:.2f}x | ≥ 10x |",
         f"| real-time loop achieved rate ({args.seconds:g} s) | {r['rate']:.1f} Hz | mean 1000 Hz |",
         f"| real-time period p50 / p99 / max | {r['period_ms']['median']:.3f} / {r['period_ms']['p99']:.3f} / "
         f"{r['period_ms']['max']:.3f} ms | |",
@@ -391,6 +421,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=5.0, help="duration of the real-time loop run")
     ap.add_argument("--trials", type=int, default=200, help="teleop latency trials")
     ap.add_argument("--ik", type=int, default=1000, help="IK poses")
+    ap.add_argument("--node-seconds", type=float, default=10.0, help="wall seconds of the node speed run")
     args = ap.parse_args(argv)
     if args.cycles < 100 or not (0.5 <= args.seconds <= 600) or args.trials < 1 or args.ik < 1:
         print("bench: need --cycles >= 100, 0.5 <= --seconds <= 600, --trials >= 1, --ik >= 1", file=sys.stderr)
@@ -398,6 +429,8 @@ def main(argv=None) -> int:
     res = {}
     print("bench: cycle cost and simulated-time speed ...", flush=True)
     res["cycle"] = bench_cycle(args.cycles)
+    print("bench: the franka_control node in simulated time ...", flush=True)
+    res["node"] = bench_node(args.node_seconds)
     print("bench: real-time loop ...", flush=True)
     res["realtime"] = bench_realtime(args.seconds)
     print("bench: controller manager ...", flush=True)

@@ -10,6 +10,8 @@ publishes ``/clock``.  Parameters (private, set by launch/franka_sim.launch):
 * ``~speed`` (1.0): simulated-time pace, x real time; 0 = as fast as possible.
 * ``~rate_limiting`` (true), ``~cutoff_frequency`` (100): libfranka's command processing.
 * ``~sim_config``: path of franka_sim.yaml (gains, packet-loss injection).
+* ``~clock_rate`` (200): in simulated time, /clock messages per wall second at most (the
+  simulated clock still advances 1 ms per cycle; other nodes see it in these steps).
 * ``~robot_ip``, ``~load_gripper``: accepted for compatibility with franka_control, unused.
 """
 
@@ -40,6 +42,7 @@ class NodeConfig:
     rate_limiting: bool = True
     cutoff_frequency: float = 100.0
     sim_config: str = ""
+    clock_rate: float = 200.0
     robot_ip: str = ""
     load_gripper: bool = False
 
@@ -71,6 +74,7 @@ class NodeConfig:
             rate_limiting=as_bool("rate_limiting", True),
             cutoff_frequency=as_float("cutoff_frequency", 100.0, 1e-3),
             sim_config=str(get("sim_config", "") or ""),
+            clock_rate=as_float("clock_rate", 200.0, 1.0, 1000.0),
             robot_ip=str(get("robot_ip", "") or ""),
             load_gripper=as_bool("load_gripper", False),
         )
@@ -237,6 +241,7 @@ def main(argv=None) -> int:
 
     clock_msg = Clock()
     last_clock_wall = 0.0
+    clock_period = 1.0 / cfg.clock_rate
     try:
         while not rospy.is_shutdown():
             t, period = clock.next()
@@ -245,8 +250,10 @@ def main(argv=None) -> int:
             loop.cycle(t, period, missed)
             if clock_pub is not None:
                 now = _time.perf_counter()
-                # /clock at every cycle, but at most 1 kHz of wall time when running fast.
-                if now - last_clock_wall >= 1e-3 or cfg.speed and cfg.speed <= 1.0:
+                # /clock at most clock_rate times per wall second: every subscriber (each node on
+                # sim time) wakes up for each message, and at 1 kHz that costs more CPU than the
+                # simulation itself.
+                if now - last_clock_wall >= clock_period:
                     last_clock_wall = now
                     clock_msg.clock = rospy.Time.from_sec(t)
                     clock_pub.publish(clock_msg)
