@@ -32,6 +32,8 @@ DT = 1e-3
 #: At most this many robot milliseconds are stepped for one late cycle (20 lost packets in a row
 #: already end the motion with communication_constraints_violation).
 MAX_MISSED = 50
+#: Python thread switch interval for the node (s); see main().
+SWITCH_INTERVAL = 2e-4
 
 
 @dataclass(frozen=True)
@@ -204,6 +206,10 @@ def main(argv=None) -> int:
     from .plugins import PluginRegistry
     from .ros_logging import bridge_to_rosout
 
+    # The loop never blocks in simulated time at speed 0; with the default 5 ms switch interval
+    # the node's publisher and service threads would wait that long for the interpreter and
+    # drop most of what they publish.  0.2 ms lets them in promptly.
+    sys.setswitchinterval(SWITCH_INTERVAL)
     rospy.init_node("franka_control", argv=argv, disable_signals=False)
     bridge_to_rosout()
     try:

@@ -19,6 +19,7 @@ import logging
 import math
 import threading
 import time as _time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Optional
@@ -118,25 +119,35 @@ def ros_time(seconds: float):
 class BackgroundPublisher:
     """Publishes snapshots from a worker thread; ``submit`` never waits for the publisher.
 
-    ``submit`` stores the snapshot in a one-slot RealtimeBuffer (the newest wins) and sets an
-    event; the thread takes it, calls ``publish(snapshot)`` and goes back to waiting.
+    ``submit`` appends the snapshot to a bounded queue (``collections.deque``: appends and
+    pops are atomic, no lock) and sets an event; the thread publishes everything queued, in
+    order, then waits again.  A publisher that falls more than ``capacity`` snapshots behind
+    loses the oldest ones (counted in :attr:`dropped`); in simulated time at full speed the
+    loop can produce snapshots faster than the thread gets the interpreter, and a one-slot
+    buffer would keep only the newest of them.
     """
 
-    def __init__(self, publish: Callable, name: str):
+    def __init__(self, publish: Callable, name: str, capacity: int = 256):
         self._publish = publish
         self._name = name
-        self._buffer = RealtimeBuffer()
+        self._queue: deque = deque(maxlen=capacity)
         self._event = threading.Event()
         self._stop: Optional[threading.Event] = None
         self._thread: Optional[threading.Thread] = None
         self._submitted = 0
         self._done = 0
         self._failures = 0
+        self._dropped = 0
+
+    @property
+    def dropped(self) -> int:
+        """Snapshots lost because the queue was full."""
+        return self._dropped
 
     def start(self) -> None:
         if self._thread is not None and self._thread.is_alive() and self._stop is not None and not self._stop.is_set():
             return
-        self._buffer.clear()
+        self._queue.clear()
         self._stop = threading.Event()
         self._done = self._submitted
         self._thread = threading.Thread(target=self._run, args=(self._stop,), name=self._name, daemon=True)
@@ -150,26 +161,27 @@ class BackgroundPublisher:
 
     def submit(self, snapshot) -> None:
         self._submitted += 1
-        self._buffer.write((self._submitted, snapshot))
+        if len(self._queue) == self._queue.maxlen:
+            self._dropped += 1  # the append below pushes the oldest out
+        self._queue.append((self._submitted, snapshot))
         self._event.set()
 
     def _run(self, stop: threading.Event) -> None:
         while not stop.is_set():
             self._event.wait(0.2)
             self._event.clear()
-            if stop.is_set():
-                break
-            item = self._buffer.take()
-            if item is None:
-                continue
-            seq, snapshot = item
-            try:
-                self._publish(snapshot)
-            except Exception as exc:  # noqa: BLE001 - the loop must survive a bad publish
-                self._failures += 1
-                if self._failures == 1 or self._failures % 1000 == 0:
-                    LOGGER.error("%s: publishing failed (%d times): %s", self._name, self._failures, exc)
-            self._done = seq
+            while not stop.is_set():
+                try:
+                    seq, snapshot = self._queue.popleft()
+                except IndexError:
+                    break
+                try:
+                    self._publish(snapshot)
+                except Exception as exc:  # noqa: BLE001 - the loop must survive a bad publish
+                    self._failures += 1
+                    if self._failures == 1 or self._failures % 1000 == 0:
+                        LOGGER.error("%s: publishing failed (%d times): %s", self._name, self._failures, exc)
+                self._done = seq
 
     @property
     def running(self) -> bool:
