@@ -11,6 +11,7 @@ is noisy.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import math
 import os
@@ -68,19 +69,31 @@ def percentiles(samples) -> dict:
     return {"median": float(np.median(a)), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
 
 
-def bench_cycle(cycles: int) -> dict:
-    """Cycle cost split into read / update / write / step, trapezoid controller moving."""
+STATE_AND_TRAPEZOID = ["franka_state_controller", "joint_position_controller_pi"]
+
+
+@contextlib.contextmanager
+def sim_rig(clock):
+    """The simulated robot with the state controller and the trapezoid running, warmed up on
+    ``clock``: yields (hw, cm, nh, loop); closes the physics afterwards."""
     from .franka_sim_hw import FrankaSimHW, load_sim_config
     from .sim_node import FrankaControlLoop
 
     hw = FrankaSimHW(load_sim_config())
     try:
-        cm, nh = build(hw, ["franka_state_controller", "joint_position_controller_pi"],
-                       ["franka_state_controller", "joint_position_controller_pi"])
+        cm, nh = build(hw, STATE_AND_TRAPEZOID, STATE_AND_TRAPEZOID)
         loop = FrankaControlLoop(hw, cm)
-        clock = SimTimeClock(1e-3, 0.0)
         for _ in range(5):
             loop.cycle(*clock.next())  # applies the queued start
+        yield hw, cm, nh, loop
+    finally:
+        hw.close()
+
+
+def bench_cycle(cycles: int) -> dict:
+    """Cycle cost split into read / update / write / step, trapezoid controller moving."""
+    clock = SimTimeClock(1e-3, 0.0)
+    with sim_rig(clock) as (hw, cm, nh, loop):
         goal = [0.5, -0.6, 0.3, -2.0, 0.4, 1.8, 0.5]
         nh.publish("/franka_robot/teleop_cmd", _joint_state(JOINT_NAMES, goal, [0.5] * 7))
         parts = {"read": [], "update": [], "write": [], "step": [], "cycle": []}
@@ -108,23 +121,12 @@ def bench_cycle(cycles: int) -> dict:
         out["speed"] = (cycles * 1e-3) / wall
         out["reflexes"] = loop.reflex_count
         return out
-    finally:
-        hw.close()
 
 
 def bench_realtime(seconds: float) -> dict:
     """The real-time loop: achieved rate and period statistics, trapezoid controller moving."""
-    from .franka_sim_hw import FrankaSimHW, load_sim_config
-    from .sim_node import FrankaControlLoop
-
-    hw = FrankaSimHW(load_sim_config())
-    try:
-        cm, nh = build(hw, ["franka_state_controller", "joint_position_controller_pi"],
-                       ["franka_state_controller", "joint_position_controller_pi"])
-        loop = FrankaControlLoop(hw, cm)
-        clock = RealTimeClock(1e-3)
-        for _ in range(5):
-            loop.cycle(*clock.next())
+    clock = RealTimeClock(1e-3)
+    with sim_rig(clock) as (hw, cm, nh, loop):
         nh.publish("/franka_robot/teleop_cmd", _joint_state(["panda_joint1"], [0.8], [0.3]))
         periods = []
         n = int(seconds * 1000)
@@ -147,8 +149,6 @@ def bench_realtime(seconds: float) -> dict:
             "missed": missed_total,
             "reflexes": loop.reflex_count,
         }
-    finally:
-        hw.close()
 
 
 def bench_manager(cycles: int) -> dict:
@@ -192,17 +192,8 @@ def bench_manager(cycles: int) -> dict:
 def bench_teleop_latency(trials: int) -> dict:
     """From a teleop message reaching the controller's subscriber callback to the first cycle
     whose command differs, in real-time pacing (the ROS transport is not included)."""
-    from .franka_sim_hw import FrankaSimHW, load_sim_config
-    from .sim_node import FrankaControlLoop
-
-    hw = FrankaSimHW(load_sim_config())
-    try:
-        cm, nh = build(hw, ["franka_state_controller", "joint_position_controller_pi"],
-                       ["franka_state_controller", "joint_position_controller_pi"])
-        loop = FrankaControlLoop(hw, cm)
-        clock = RealTimeClock(1e-3)
-        for _ in range(5):
-            loop.cycle(*clock.next())
+    clock = RealTimeClock(1e-3)
+    with sim_rig(clock) as (hw, cm, nh, loop):
         handle = hw.get("hardware_interface::PositionJointInterface").get_handle("panda_joint7")
         rng = np.random.default_rng(1)
         lat = []
@@ -223,8 +214,6 @@ def bench_teleop_latency(trials: int) -> dict:
             for _ in range(300):  # let the short move finish
                 loop.cycle(*clock.next())
         return percentiles(np.array(lat) * 1e3) | {"n": len(lat)}
-    finally:
-        hw.close()
 
 
 def bench_ik(n: int) -> dict:
