@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .limits import JOINT_NAMES, NUM_JOINTS, ROBOT_RESOURCE, JointLimits
+from .limits import JOINT_NAMES, NUM_JOINTS, ROBOT_RESOURCE, JointLimits, read_only
 
 #: Control period of the FCI (s).
 DT = 1e-3
@@ -171,11 +171,6 @@ def low_pass_filter(sample_time: float, y, y_prev, cutoff_frequency: float) -> n
 # Rate limiter
 
 
-def _ro(values) -> np.ndarray:
-    arr = np.array(values, dtype=float)
-    arr.setflags(write=False)
-    return arr
-
 
 def effective_limits(limits: JointLimits, dt: float = DT) -> JointLimits:
     """The limits libfranka's rate limiter actually enforces.
@@ -201,9 +196,9 @@ def effective_limits(limits: JointLimits, dt: float = DT) -> JointLimits:
     return JointLimits(
         q_min=limits.q_min,
         q_max=limits.q_max,
-        dq_max=_ro(vmax),
-        ddq_max=_ro(amax),
-        dddq_max=_ro(jmax),
+        dq_max=read_only(vmax),
+        ddq_max=read_only(amax),
+        dddq_max=read_only(jmax),
         tau_max=limits.tau_max,
         dtau_max=limits.dtau_max,
     )
@@ -496,12 +491,12 @@ class CommandProcessor:
         # Per-cycle constants of the limiter.
         self._vmax = self.effective.dq_max
         self._amax = self.effective.ddq_max
-        self._ratio = _ro(self.effective.dddq_max / self._amax)
-        self._jmax_dt = _ro(self.effective.dddq_max * dt)
+        self._ratio = read_only(self.effective.dddq_max / self._amax)
+        self._jmax_dt = read_only(self.effective.dddq_max * dt)
         self.last_violations: list[Violation] = []
         self.consecutive_lost = 0
         self._mode = POSITION_MODE
-        zero = _ro(np.zeros(NUM_JOINTS))
+        zero = read_only(np.zeros(NUM_JOINTS))
         self.q_d = zero
         self.dq_d = zero
         self.ddq_d = zero
@@ -517,9 +512,9 @@ class CommandProcessor:
         dq = np.zeros(NUM_JOINTS) if dq is None else _as7("dq", dq)
         if not (np.isfinite(q).all() and np.isfinite(dq).all()):
             raise ValueError(f"reset needs a finite state, got q={q!r}, dq={dq!r}")
-        zero = _ro(np.zeros(NUM_JOINTS))
-        self.q_d = _ro(q)
-        self.dq_d = _ro(dq)
+        zero = read_only(np.zeros(NUM_JOINTS))
+        self.q_d = read_only(q)
+        self.dq_d = read_only(dq)
         self.ddq_d = zero
         self.dddq_d = zero
         self.consecutive_lost = 0

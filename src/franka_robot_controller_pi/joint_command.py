@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .limits import FCI_LIMITS, JOINT_NAMES, NUM_JOINTS, JointLimits
+from .limits import FCI_LIMITS, JOINT_NAMES, NUM_JOINTS, JointLimits, read_only
 
 #: Speed used when a position command carries no velocity: 1 deg/s (§23).
 DEFAULT_SPEED = math.radians(1.0)
@@ -61,11 +61,6 @@ class VelocityGoal:
     velocities: np.ndarray
     durations: np.ndarray
 
-
-def _ro(values) -> np.ndarray:
-    arr = np.array(values, dtype=float)
-    arr.setflags(write=False)
-    return arr
 
 
 def _field(msg, name: str) -> list:
@@ -153,7 +148,7 @@ def parse_position_command(msg, limits: JointLimits = FCI_LIMITS) -> PositionGoa
             problems.append(f"{name} speed {_fmt(v[k])} rad/s is not in (0, {vmax}]")
     if problems:
         raise CommandError("; ".join(problems))
-    return PositionGoal(joints, names, _ro(q), _ro(v), speed_given)
+    return PositionGoal(joints, names, read_only(q), read_only(v), speed_given)
 
 
 def parse_velocity_command(msg, limits: JointLimits = FCI_LIMITS, max_duration: float = MAX_DURATION) -> VelocityGoal:
@@ -180,7 +175,7 @@ def parse_velocity_command(msg, limits: JointLimits = FCI_LIMITS, max_duration: 
             problems.append(f"{name} duration {_fmt(d[k])} s is not in (0, {max_duration}]")
     if problems:
         raise CommandError("; ".join(problems))
-    return VelocityGoal(joints, names, _ro(v), _ro(d))
+    return VelocityGoal(joints, names, read_only(v), read_only(d))
 
 
 @dataclass(frozen=True)
@@ -219,7 +214,7 @@ class CommandTable:
             self._first[idx] = first
             self._second[idx] = second
             self._joint_seq[idx] = self._seq
-            return CommandSnapshot(self._seq, _ro_int(self._joint_seq), _ro(self._first), _ro(self._second))
+            return CommandSnapshot(self._seq, _ro_int(self._joint_seq), read_only(self._first), read_only(self._second))
 
     def merge_position(self, goal: PositionGoal) -> CommandSnapshot:
         return self.merge(goal.joints, goal.positions, goal.speeds)

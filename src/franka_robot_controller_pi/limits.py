@@ -22,7 +22,8 @@ START_POSE_DEG: tuple[float, ...] = (0.0, -45.0, 0.0, -135.0, 0.0, 90.0, 45.0)
 START_POSE = np.deg2rad(np.array(START_POSE_DEG))
 
 
-def _ro(values) -> np.ndarray:
+def read_only(values) -> np.ndarray:
+    """A float copy of ``values`` that cannot be written to (limits, goals, committed samples)."""
     arr = np.array(values, dtype=float)
     arr.setflags(write=False)
     return arr
@@ -47,9 +48,9 @@ class JointLimits:
         return JointLimits(
             q_min=self.q_min,
             q_max=self.q_max,
-            dq_max=_ro(self.dq_max * factor),
-            ddq_max=_ro(self.ddq_max * factor),
-            dddq_max=_ro(self.dddq_max * factor),
+            dq_max=read_only(self.dq_max * factor),
+            ddq_max=read_only(self.ddq_max * factor),
+            dddq_max=read_only(self.dddq_max * factor),
             tau_max=self.tau_max,
             dtau_max=self.dtau_max,
         )
@@ -61,13 +62,13 @@ class JointLimits:
 
 
 FCI_LIMITS = JointLimits(
-    q_min=_ro([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973]),
-    q_max=_ro([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973]),
-    dq_max=_ro([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]),
-    ddq_max=_ro([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]),
-    dddq_max=_ro([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]),
-    tau_max=_ro([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]),
-    dtau_max=_ro([1000.0] * 7),
+    q_min=read_only([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973]),
+    q_max=read_only([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973]),
+    dq_max=read_only([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]),
+    ddq_max=read_only([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]),
+    dddq_max=read_only([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]),
+    tau_max=read_only([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]),
+    dtau_max=read_only([1000.0] * 7),
 )
 
 

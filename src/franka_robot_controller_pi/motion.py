@@ -21,7 +21,7 @@ from typing import Optional
 
 import numpy as np
 
-from .limits import FCI_LIMITS, NUM_JOINTS, JointLimits
+from .limits import FCI_LIMITS, NUM_JOINTS, JointLimits, read_only
 
 #: The FCI's control period (s).
 NOMINAL_PERIOD = 1e-3
@@ -550,7 +550,7 @@ def fci_safe_limits(limits: JointLimits = FCI_LIMITS, speed_factor: float = 1.0,
     if not (math.isfinite(speed_factor) and 0.0 < speed_factor <= 1.0):
         raise ValueError(f"speed_factor must be in (0, 1], got {speed_factor!r}")
     k = margin * speed_factor
-    ro = _ro_copy
+    ro = read_only
     return JointLimits(
         q_min=limits.q_min,
         q_max=limits.q_max,
@@ -561,11 +561,6 @@ def fci_safe_limits(limits: JointLimits = FCI_LIMITS, speed_factor: float = 1.0,
         dtau_max=limits.dtau_max,
     )
 
-
-def _ro_copy(values) -> np.ndarray:
-    arr = np.array(values, dtype=float)
-    arr.setflags(write=False)
-    return arr
 
 
 _LIVE_GENERATORS: weakref.WeakSet = weakref.WeakSet()
