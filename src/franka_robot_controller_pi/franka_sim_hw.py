@@ -607,7 +607,13 @@ class FrankaSimHW(RobotHW):
         """Hold: brake the target at ddq_max to rest (already at rest: stay), inside the limits."""
         v = self._dq_d
         if v.any():
-            v_n = v - np.sign(v) * np.minimum(np.abs(v), self._brake_step)
+            # Brake at ddq_max, harder where that would no longer stop inside the limits (a
+            # reflex raised because the motion could not stop in time arrives here).
+            room = np.where(v > 0, self._hold_hi - self._q_d, self._q_d - self._hold_lo)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                need = np.where(room > 1e-12, v * v / (2.0 * room), np.inf) * self.dt
+            step = np.maximum(self._brake_step, need)
+            v_n = v - np.sign(v) * np.minimum(np.abs(v), step)
             q_n = self._q_d + v_n * self.dt
             clipped = (q_n < self._hold_lo) | (q_n > self._hold_hi)
             if clipped.any():

@@ -139,19 +139,22 @@ class FrankaControlLoop:
     def recover(self, timeout: float = 5.0) -> tuple:
         """franka_control's error recovery, from another thread; returns (ok, one-line message).
 
-        No error: succeed at once (franka_ros#316).  In a reflex: clear the errors between two
-        cycles, wait for the arm to come to rest, then restart the controllers the reflex
+        No error: succeed at once (franka_ros#316).  In a reflex: wait for the arm to come to
+        rest, clear the errors between two cycles, then restart the controllers the reflex
         stopped with a STRICT switch; fail, saying why, if any step does not happen in time.
         """
         if not self.hw.has_errors():
             return True, "no error to recover from"
+        # The reflex brakes the arm to rest first; clearing while it still moves could meet a
+        # measured-state violation of that braking and fall straight back into a reflex.
+        if not self.wait_for_rest(timeout):
+            if self.stopped.is_set():
+                return False, "the control loop did not run (it has stopped); errors not cleared"
+            return False, f"the arm did not come to rest within {timeout:g} s; errors not cleared"
         if not self.request_recovery(timeout):
             return False, f"the control loop did not run within {timeout:g} s; errors not cleared"
         restart = [n for n in self.stopped_by_reflex if n in self.cm.loaded_names()]
         self.stopped_by_reflex = []
-        if restart and not self.wait_for_rest(timeout):
-            return False, (f"errors cleared, but the arm did not come to rest within {timeout:g} s; "
-                           f"not restarting {', '.join(restart)}")
         if restart:
             res = self.cm.switch_controller(restart, [], 2, False, timeout)
             if not res.ok:

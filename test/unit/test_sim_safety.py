@@ -110,3 +110,33 @@ def test_a_late_cycle_is_lost_packets_not_a_jump(rate_limiting):
         assert "communication_constraints_violation" in hw.current_errors
     finally:
         hw.close()
+
+
+@pytest.mark.parametrize("rate_limiting", [True, False])
+def test_a_command_beyond_a_limit_never_takes_the_arm_past_it(rate_limiting):
+    """A raw step to beyond joint 4's q_min: reflex, and the measured arm stays inside the
+    limits in every cycle of the motion and of the braking that follows."""
+    from std_msgs.msg import Float64MultiArray
+
+    hw = FrankaSimHW(load_sim_config(overrides={"rate_limiting": rate_limiting}))
+    try:
+        cm, nh = build(hw, ["joint_group_position_controller"], ["joint_group_position_controller"])
+        loop = FrankaControlLoop(hw, cm)
+        t = 0.0
+        for _ in range(5):
+            t += 1e-3
+            loop.cycle(t, 1e-3)
+        target = list(hw.robot_state.q)
+        target[3] = -3.3
+        nh.publish("/joint_group_position_controller/command", Float64MultiArray(data=target))
+        worst = 0.0
+        for _ in range(2000):
+            t += 1e-3
+            loop.cycle(t, 1e-3)
+            q = hw.robot_state.q
+            worst = max(worst, float(np.max(FCI_LIMITS.q_min - q)), float(np.max(q - FCI_LIMITS.q_max)))
+        assert loop.reflex_count >= 1 and hw.has_errors()
+        assert worst <= 0.0, f"the arm went {worst:.2e} rad past a limit"
+        assert not hw.is_moving()
+    finally:
+        hw.close()
