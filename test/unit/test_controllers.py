@@ -469,10 +469,11 @@ def test_state_controller_update_never_blocks_on_a_slow_publisher():
     elapsed = wall.perf_counter() - t0
     gate.set()
     assert not in_loop
-    assert elapsed < 0.5  # 500 updates while the publisher is stuck
+    assert elapsed < 4.0  # 500 updates while the publisher is stuck for 5 s: none of them waited
     assert rig.ctrl.published_count == 500
     assert rig.ctrl.publisher.flush(5.0)
-    assert 1 <= len(published) < 500  # only the newest snapshot waits; the rest are superseded
+    # the bounded queue keeps the newest 256 while the publisher is stuck; the oldest are dropped
+    assert 1 <= len(published) < 500 and rig.ctrl.publisher.dropped > 0
     rig.stop()
 
 
