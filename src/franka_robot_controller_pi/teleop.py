@@ -94,46 +94,48 @@ def _check_joint(joint: int) -> None:
         raise TeleopInputError(f"joint index {joint!r} is not 0..6 (panda_joint1..7)")
 
 
-def position_goal(
-    commands: Iterable[PositionCommand], limits: JointLimits = FCI_LIMITS, label: str = ""
-) -> CommandBlock:
-    """A validated position goal; raises TeleopInputError naming the bad value and the valid range."""
+def _validated_block(commands, check, what: str, label: str) -> CommandBlock:
+    """Commands checked one by one (``check(cmd)`` returns why one is refused, or None), each
+    joint at most once; raises TeleopInputError naming the bad value and the valid range."""
     seen: set[int] = set()
     out = []
     for cmd in commands:
         _check_joint(cmd.joint)
-        reason = position_error(cmd.joint, cmd.position_deg, limits) or speed_error(cmd.joint, cmd.speed_deg_s, limits)
+        reason = check(cmd)
         if reason:
             raise TeleopInputError(reason)
         if cmd.joint in seen:
-            raise TeleopInputError(f"{cmd.name} is given twice in one goal")
+            raise TeleopInputError(f"{cmd.name} is given twice in one {what}")
         seen.add(cmd.joint)
         out.append(cmd)
     if not out:
-        raise TeleopInputError("a goal needs at least one joint")
+        raise TeleopInputError(f"a {what} needs at least one joint")
     return CommandBlock(commands=tuple(out), line=0, label=label)
+
+
+def position_goal(
+    commands: Iterable[PositionCommand], limits: JointLimits = FCI_LIMITS, label: str = ""
+) -> CommandBlock:
+    """A validated position goal; raises TeleopInputError naming the bad value and the valid range."""
+    return _validated_block(
+        commands,
+        lambda c: position_error(c.joint, c.position_deg, limits) or speed_error(c.joint, c.speed_deg_s, limits),
+        "goal",
+        label,
+    )
 
 
 def velocity_goal(
     commands: Iterable[VelocityCommand], limits: JointLimits = FCI_LIMITS, label: str = ""
 ) -> CommandBlock:
     """A validated velocity command; raises TeleopInputError naming the bad value and the valid range."""
-    seen: set[int] = set()
-    out = []
-    for cmd in commands:
-        _check_joint(cmd.joint)
-        reason = velocity_error(cmd.joint, cmd.velocity_deg_s, limits) or duration_error(
-            cmd.joint, cmd.velocity_deg_s, cmd.duration_s, limits
-        )
-        if reason:
-            raise TeleopInputError(reason)
-        if cmd.joint in seen:
-            raise TeleopInputError(f"{cmd.name} is given twice in one command")
-        seen.add(cmd.joint)
-        out.append(cmd)
-    if not out:
-        raise TeleopInputError("a velocity command needs at least one joint")
-    return CommandBlock(commands=tuple(out), line=0, label=label)
+    return _validated_block(
+        commands,
+        lambda c: velocity_error(c.joint, c.velocity_deg_s, limits)
+        or duration_error(c.joint, c.velocity_deg_s, c.duration_s, limits),
+        "velocity command",
+        label,
+    )
 
 
 def all_joints_goal(
