@@ -251,3 +251,50 @@ def test_frustum_test_and_mesh_bounds(tmp_path):
     assert mesh_bounds(str(tmp_path / "missing.obj")) is None
     (tmp_path / "empty.obj").write_text("o nothing\n")
     assert mesh_bounds(str(tmp_path / "empty.obj")) is None
+
+
+def test_a_scene_that_has_not_moved_is_not_rendered_again():
+    """Each imager hands out its last picture while nothing moved by more than REUSE_TOLERANCE (joint
+    angles, body poses, whoever moved them); any larger motion renders anew."""
+    from franka_robot_controller_pi.panda.limits import JOINT_NAMES
+    from franka_robot_controller_pi.sensors.renderer import REUSE_TOLERANCE
+
+    with CameraRenderer(load_camera_config({})) as r:
+        p = r.client
+        vis = p.createVisualShape(pybullet.GEOM_BOX, halfExtents=[CUBE / 2] * 3, rgbaColor=RED)
+        lens = (r.parent_pose() @ r.parent_T_color)[:3, 3]
+        cube = p.createMultiBody(0, -1, vis, basePosition=[lens[0] + 0.03, lens[1], CUBE / 2])
+        q = np.array(START_POSE, dtype=float)
+        c0, d0 = r.render_color(), r.render_depth()
+        assert r.renders == {"color": 1, "depth": 1}
+        assert r.render_color() is c0 and r.render_depth() is d0
+        # below the tolerance: the same pictures, and they are what a fresh render gives within a rounding
+        r.set_joint_positions(dict(zip(JOINT_NAMES, q + 0.5 * REUSE_TOLERANCE)))
+        assert r.render_color() is c0 and r.render_depth() is d0
+        r.reuse = False
+        fresh = r.render_color()
+        r.reuse = True
+        assert fresh is not c0
+        assert np.mean(np.abs(fresh.depth.astype(float) - c0.depth) > 1e-4) < 1e-3  # edge pixels at most
+        assert np.mean(np.any(fresh.rgb != c0.rgb, axis=2)) < 1e-3
+        with pytest.raises(ValueError):
+            c0.rgb[0, 0, 0] = 1  # read-only: a reused picture cannot be changed by its user
+        # a joint turned by more than the tolerance: rendered anew, and the picture changes
+        r.set_joint_positions({"panda_joint1": q[0] + 0.02})
+        c1 = r.render_color()
+        assert c1 is not c0 and c1 is not fresh and np.any(c1.rgb != c0.rgb)
+        assert r.render_color() is c1
+        # a body moved through the client directly (not through set_object_pose) is seen too
+        r.set_joint_positions({"panda_joint1": q[0]})
+        d0 = r.render_depth()
+        p.resetBasePositionAndOrientation(cube, [lens[0] + 0.03, lens[1], CUBE / 2 + 0.01], [0, 0, 0, 1])
+        d1 = r.render_depth()
+        assert d1 is not d0 and np.any(d1.depth != d0.depth)
+        p.resetBasePositionAndOrientation(cube, [lens[0] + 0.03, lens[1], CUBE / 2 + 0.01], [0, 0, 0, 1])
+        assert r.render_depth() is d1
+        # reuse off: every call renders
+        r.reuse = False
+        n = dict(r.renders)
+        r.render_color()
+        r.render_color()
+        assert r.renders["color"] == n["color"] + 2

@@ -19,6 +19,11 @@ table fills the picture: ~37 ms), and ~8 ms to clear and copy out the buffers.  
 render the arm's links whose mesh bounds lie wholly outside that imager's view are hidden
 (TinyRenderer skips bodies of zero alpha): the picture is the same, the vertex work goes.  The
 pixels stay; one render cannot serve both imagers (different fields of view, 15 mm apart).
+
+A scene that has not moved is not rendered again: each imager keeps its last picture with the state
+it showed (every body's pose and joint positions, read back from the client), and while nothing has
+moved by more than :data:`REUSE_TOLERANCE` since, the same picture is handed out.  An arm at rest
+under the impedance controller then costs only the depth processing per frame.
 """
 
 from __future__ import annotations
@@ -45,6 +50,10 @@ NEAR, FAR = 0.01, 10.0
 TINY_RENDERER_SAMPLE_OFFSET = 0.0
 #: A link is hidden from a render only if its bounds lie this many pixels outside the image.
 CULL_MARGIN_PX = 4.0
+#: A render is reused while no joint has turned by more than this (rad) and no body has moved by more
+#: than this (m; its quaternion's components by more than this): 1e-5 rad over the arm's 1.2 m reach is
+#: 0.012 mm, a hundredth of a pixel at the depth range's near end.
+REUSE_TOLERANCE = 1e-5
 
 
 def mesh_bounds(path: str, scale=(1.0, 1.0, 1.0)) -> Optional[np.ndarray]:
@@ -134,6 +143,11 @@ class CameraRenderer:
         self._planes_depth = frustum_planes(self.depth_intr, NEAR, FAR)
         #: Hide the arm's links that an imager cannot see from its render (False: draw every link).
         self.cull = True
+        #: Hand out an imager's last picture again while the scene has not moved (False: always render).
+        self.reuse = True
+        self._last: dict = {}  # imager -> (cull, scene state, Render)
+        #: Renders actually made (not reused), per imager.
+        self.renders = {"color": 0, "depth": 0}
         self._init_culling()
 
     def _init_culling(self) -> None:
@@ -224,7 +238,30 @@ class CameraRenderer:
         st = self._p.getLinkState(self.robot, self._parent_link, computeForwardKinematics=1)
         return pose_from_position_quaternion(st[4], st[5])
 
-    def _render(self, intr: cm.Intrinsics, proj: list, planes: np.ndarray, world_T_optical: np.ndarray) -> Render:
+    def scene_state(self) -> np.ndarray:
+        """Every body's base position and quaternion and every joint's position, as the client has
+        them now (whoever moved them: this class or a caller using :attr:`client`)."""
+        p = self._p
+        out = []
+        for i in range(p.getNumBodies()):
+            body = p.getBodyUniqueId(i)
+            pos, orn = p.getBasePositionAndOrientation(body)
+            out.append(body)
+            out.extend(pos)
+            out.extend(orn)
+            n = p.getNumJoints(body)
+            if n:
+                out.extend(st[0] for st in p.getJointStates(body, list(range(n))))
+        return np.array(out, dtype=float)
+
+    def _render(self, imager: str, intr: cm.Intrinsics, proj: list, planes: np.ndarray) -> Render:
+        state = self.scene_state() if self.reuse else None
+        last = self._last.get(imager)
+        if (state is not None and last is not None and last[0] == self.cull and last[1].shape == state.shape
+                and float(np.max(np.abs(last[1] - state), initial=0.0)) <= REUSE_TOLERANCE):
+            return last[2]
+        mount = self.parent_T_color if imager == "color" else self.parent_T_depth
+        world_T_optical = self.parent_pose() @ mount
         if self.cull:
             self._show_links(self.visible_links(world_T_optical, planes))
         else:
@@ -234,17 +271,21 @@ class CameraRenderer:
             renderer=pybullet.ER_TINY_RENDERER, flags=pybullet.ER_NO_SEGMENTATION_MASK)
         rgb = np.ascontiguousarray(np.reshape(rgba, (intr.height, intr.width, 4))[:, :, :3], dtype=np.uint8)
         depth = cm.linearize_depth(np.reshape(zbuf, (intr.height, intr.width)), NEAR, FAR)
-        return Render(rgb, depth, world_T_optical)
+        for a in (rgb, depth, world_T_optical):
+            a.setflags(write=False)  # a reused picture must stay what was rendered
+        self.renders[imager] += 1
+        out = Render(rgb, depth, world_T_optical)
+        if state is not None:
+            self._last[imager] = (self.cull, state, out)
+        return out
 
     def render_color(self) -> Render:
-        """The colour imager: its image and the depth aligned to it."""
-        return self._render(self.color_intr, self._proj_color, self._planes_color,
-                            self.parent_pose() @ self.parent_T_color)
+        """The colour imager: its image and the depth aligned to it (read-only arrays)."""
+        return self._render("color", self.color_intr, self._proj_color, self._planes_color)
 
     def render_depth(self) -> Render:
-        """The depth (left) imager."""
-        return self._render(self.depth_intr, self._proj_depth, self._planes_depth,
-                            self.parent_pose() @ self.parent_T_depth)
+        """The depth (left) imager (read-only arrays)."""
+        return self._render("depth", self.depth_intr, self._proj_depth, self._planes_depth)
 
     def close(self) -> None:
         if self._p is not None:
