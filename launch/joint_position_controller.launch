@@ -24,7 +24,7 @@
   <arg name="rviz" default="false" doc="start RViz with rviz/panda.rviz"/>
   <arg name="camera" default="false" doc="the wrist RealSense D435: camera node, /camera/... topics (config/camera.yaml)"/>
   <arg name="camera_config" default="$(find franka_robot_controller_pi)/config/camera.yaml" doc="the camera's streams, mount and realism options"/>
-  <arg name="realtime_config" default="ignore" doc="enforce: the 1 kHz loop on SCHED_FIFO (needs root or rtprio), as libfranka"/>
+  <arg name="realtime_config" default="auto" doc="auto: the 1 kHz loop on SCHED_FIFO in real time where permitted (else one warning); enforce: refuse to start without it, as libfranka; ignore: never"/>
 
   <include file="$(find franka_robot_controller_pi)/launch/franka_sim.launch">
     <arg name="realtime_config" value="$(arg realtime_config)"/>

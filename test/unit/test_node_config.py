@@ -87,7 +87,8 @@ def test_stats_period():
 
 
 def test_realtime_config():
-    assert NodeConfig.from_params(getter({})).realtime_config == "ignore"
+    assert NodeConfig.from_params(getter({})).realtime_config == "auto"
     assert NodeConfig.from_params(getter({"realtime_config": "enforce"})).realtime_config == "enforce"
-    with pytest.raises(ValueError, match="~realtime_config must be one of enforce, ignore"):
+    assert NodeConfig.from_params(getter({"realtime_config": "ignore"})).realtime_config == "ignore"
+    with pytest.raises(ValueError, match="~realtime_config must be one of auto, enforce, ignore"):
         NodeConfig.from_params(getter({"realtime_config": "yes"}))

@@ -76,3 +76,44 @@ def test_loop_thread_on_top_others_lowest():
             except OSError:
                 pass
     assert scheduling() == ("SCHED_OTHER", 0)
+
+
+def test_who_asks_for_real_time_scheduling():
+    """enforce always; auto in real time only (a simulated-time loop never sleeps: on SCHED_FIFO the
+    kernel would throttle it and it would starve the machine); ignore never."""
+    from franka_robot_controller_pi.robot.realtime import wants_realtime
+
+    assert wants_realtime("enforce", sim_time=False) and wants_realtime("enforce", sim_time=True)
+    assert wants_realtime("auto", sim_time=False) and not wants_realtime("auto", sim_time=True)
+    assert not wants_realtime("ignore", sim_time=False) and not wants_realtime("ignore", sim_time=True)
+    with pytest.raises(ValueError, match="auto, enforce, ignore"):
+        wants_realtime("always", sim_time=False)
+
+
+def test_lock_memory_locks_or_says_why():
+    """mlockall(MCL_CURRENT): as root the process's pages are then locked (VmLck in /proc); without
+    the privilege or the memlock limit it raises OSError naming mlockall."""
+    from franka_robot_controller_pi.robot.realtime import lock_memory
+
+    def locked_kb() -> int:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("VmLck:"):
+                    return int(line.split()[1])
+        return 0
+
+    import ctypes
+    import ctypes.util
+
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    try:
+        lock_memory()
+    except OSError as exc:
+        assert "mlockall" in str(exc)
+        assert os.geteuid() != 0  # root (CAP_IPC_LOCK) may always lock: only an unprivileged run gets here
+        return
+    try:
+        assert locked_kb() > 10_000  # the interpreter, numpy, pybullet: tens of MB
+    finally:
+        libc.munlockall()
+    assert locked_kb() == 0

@@ -182,8 +182,68 @@ def bench_hand(cycles: int) -> dict:
     return out
 
 
+def vcpu_idle_polling() -> str:
+    """The guest's idle polling, where the kernel has cpuidle_haltpoll: how long an idle vCPU polls
+    before it halts (a halted vCPU wakes up when the hypervisor schedules it again)."""
+    try:
+        with open("/sys/module/haltpoll/parameters/guest_halt_poll_ns", encoding="ascii") as fh:
+            return f"haltpoll guest_halt_poll_ns={fh.read().strip()}"
+    except OSError:
+        return "no haltpoll (not a KVM guest with cpuidle_haltpoll)"
+
+
+def _run_as_the_node_would(fn):
+    """Run ``fn`` in a thread scheduled as franka_control schedules its loop in real time
+    (realtime_config auto: SCHED_FIFO and memory locked where permitted), then put every thread
+    of this process back on ordinary scheduling.  Returns (fn's result, scheduling used)."""
+    import ctypes
+    import ctypes.util
+    import threading
+
+    from ..robot.realtime import lock_memory, set_realtime
+
+    box = {}
+
+    def body():
+        try:
+            set_realtime()
+            try:
+                lock_memory()
+                box["sched"] = "SCHED_FIFO, memory locked"
+            except OSError as exc:
+                box["sched"] = f"SCHED_FIFO, memory not locked ({exc})"
+        except OSError as exc:
+            box["sched"] = f"ordinary scheduling (SCHED_FIFO not permitted: {exc})"
+        try:
+            box["value"] = fn()
+        except BaseException as exc:  # noqa: BLE001 - re-raised in the caller
+            box["error"] = exc
+
+    t = threading.Thread(target=body, name="realtime_bench")
+    t.start()
+    t.join()
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            os.sched_setscheduler(int(tid), os.SCHED_OTHER, os.sched_param(0))
+        except OSError:
+            pass
+    try:
+        ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").munlockall()
+    except OSError:
+        pass
+    if "error" in box:
+        raise box["error"]
+    return box["value"], box["sched"]
+
+
 def bench_realtime(seconds: float) -> dict:
-    """The real-time loop: achieved rate and period statistics, trapezoid controller moving."""
+    """The real-time loop: achieved rate and period statistics, trapezoid controller moving, the
+    loop scheduled as the node's (SCHED_FIFO where permitted)."""
+    res, sched = _run_as_the_node_would(lambda: _realtime_loop(seconds))
+    return res | {"scheduling": sched, "idle_polling": vcpu_idle_polling()}
+
+
+def _realtime_loop(seconds: float) -> dict:
     clock = RealTimeClock(1e-3)
     with sim_rig(clock) as (hw, cm, nh, loop):
         nh.publish("/franka_robot/teleop_cmd", _joint_state(["panda_joint1"], [0.8], [0.3]))
@@ -598,6 +658,8 @@ def report(res: dict, args) -> str:
            f"{res['bare']['median']:.1f} | |",
            f"| cycle median / bare engine median | {c['cycle']['median'] / res['bare']['median']:.2f}x | ≤ 2.5x |"]
           if "bare" in res else []),
+        f"| real-time loop: scheduling; the vCPU's idle polling | {r.get('scheduling', '?')}; "
+        f"{r.get('idle_polling', '?')} | as the node in real time |",
         f"| real-time loop achieved rate ({args.seconds:g} s) | {r['rate']:.1f} Hz | mean 1000 Hz |",
         f"| real-time period p50 / p99 / max | {r['period_ms']['median']:.3f} / {r['period_ms']['p99']:.3f} / "
         f"{r['period_ms']['max']:.3f} ms | |",
@@ -673,7 +735,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=os.path.join(ROOT, "docs", "BENCHMARKS.md"))
     ap.add_argument("--cycles", type=int, default=10000, help="cycles for the cycle-cost and manager figures")
-    ap.add_argument("--seconds", type=float, default=5.0, help="duration of the real-time loop run")
+    ap.add_argument("--seconds", type=float, default=60.0, help="duration of the real-time loop run (the issue: 60 s)")
     ap.add_argument("--trials", type=int, default=200, help="teleop latency trials")
     ap.add_argument("--ik", type=int, default=1000, help="IK poses")
     ap.add_argument("--node-seconds", type=float, default=10.0, help="wall seconds of the node speed run")

@@ -1,4 +1,4 @@
-"""``realtime_config: enforce``: the loop thread on real-time scheduling, as libfranka does.
+"""``realtime_config``: the loop thread on real-time scheduling, as libfranka does.
 
 libfranka (``franka::Robot(ip, RealtimeConfig::kEnforce)``, franka_control's ``realtime_config``)
 runs its control thread with SCHED_FIFO at the highest priority and fails if it may not.  Here the
@@ -6,6 +6,13 @@ runs its control thread with SCHED_FIFO at the highest priority and fails if it 
 publishers), so a thread holding that lock while the scheduler keeps it off the CPU delays the
 loop just as much: every other thread of the process gets the lowest real-time priority, above
 ordinary processes and below the loop.  Linux only; needs CAP_SYS_NICE (root) or an rtprio limit.
+
+``enforce`` refuses to run without it (libfranka's kEnforce); ``ignore`` never asks for it;
+``auto`` (the default) asks for it in real time (not in simulated time, where the loop never
+sleeps and a real-time thread that never sleeps would be throttled by the kernel and starve the
+machine) and falls back to ordinary scheduling with one warning where it is not permitted.  With
+real-time scheduling the memory mapped so far is locked too (:func:`lock_memory`), so no page of
+the loop's is swapped out.
 """
 
 from __future__ import annotations
@@ -13,7 +20,27 @@ from __future__ import annotations
 import os
 import threading
 
-REALTIME_CONFIGS = ("enforce", "ignore")
+REALTIME_CONFIGS = ("auto", "enforce", "ignore")
+
+
+def wants_realtime(realtime_config: str, sim_time: bool) -> bool:
+    """Whether the loop asks for real-time scheduling (see the module docstring)."""
+    if realtime_config not in REALTIME_CONFIGS:
+        raise ValueError(f"realtime_config must be one of {', '.join(REALTIME_CONFIGS)}, got {realtime_config!r}")
+    return realtime_config == "enforce" or (realtime_config == "auto" and not sim_time)
+
+
+def lock_memory() -> None:
+    """mlockall(MCL_CURRENT): keep every page mapped now in RAM.  Raises OSError if refused.
+    (MCL_FUTURE is left out: it would lock each new thread's whole 8 MB stack as well.)"""
+    import ctypes
+    import ctypes.util
+
+    MCL_CURRENT = 1
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    if libc.mlockall(MCL_CURRENT) != 0:
+        err = ctypes.get_errno()
+        raise OSError(err, f"mlockall: {os.strerror(err)}")
 
 
 def _threads() -> list:

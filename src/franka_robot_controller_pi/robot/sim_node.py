@@ -36,9 +36,10 @@ services (:mod:`franka_services`); in simulated time it publishes ``/clock``.  P
   franka_control_node.yaml's collision thresholds (config/franka_control_node.yaml).
 * ``~stats_period`` (1.0): wall seconds between two loop statistics messages on
   ``~loop_stats`` (std_msgs/String, JSON: periods, late cycles, reflexes, memory; 0 = none).
-* ``~realtime_config`` (ignore): ``enforce`` runs the loop on SCHED_FIFO (see :mod:`.realtime`)
-  and refuses to start if that is not permitted, as libfranka does; ``ignore``: ordinary
-  scheduling.
+* ``~realtime_config`` (auto): ``enforce`` runs the loop on SCHED_FIFO (see :mod:`.realtime`)
+  and refuses to start if that is not permitted, as libfranka does; ``auto``: SCHED_FIFO in real
+  time where permitted, else one warning and ordinary scheduling (simulated time: ordinary);
+  ``ignore``: ordinary scheduling.  With SCHED_FIFO the memory mapped at start is locked.
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ from dataclasses import dataclass
 
 from .clocks import RealTimeClock, SimTimeClock
 from .loop_stats import LoopStats, encode, process_summary
-from .realtime import REALTIME_CONFIGS, demote_others, set_realtime
+from .realtime import REALTIME_CONFIGS, demote_others, lock_memory, set_realtime, wants_realtime
 
 log = logging.getLogger("franka_robot_controller_pi.franka_control")
 
@@ -64,6 +65,8 @@ DT = 1e-3
 MAX_MISSED = 50
 #: ``~realtime`` values (see the module docstring).
 REALTIME_MODES = ("paced", "strict")
+#: Stack size of every thread the node starts (bytes).
+THREAD_STACK_SIZE = 2 * 1024 * 1024
 #: Python thread switch interval for the node (s); see main().
 SWITCH_INTERVAL = 2e-4
 
@@ -80,7 +83,7 @@ class NodeConfig:
     sim_config: str = ""
     clock_rate: float = 100.0
     stats_period: float = 1.0
-    realtime_config: str = "ignore"
+    realtime_config: str = "auto"
     robot_ip: str = ""
     load_gripper: bool = True
     arm_id: str = "panda"
@@ -126,7 +129,7 @@ class NodeConfig:
         if realtime not in REALTIME_MODES:
             raise ValueError(f"parameter ~realtime must be one of {', '.join(REALTIME_MODES)}, got {realtime!r}")
 
-        realtime_config = str(get("realtime_config", "ignore"))
+        realtime_config = str(get("realtime_config", "auto"))
         if realtime_config not in REALTIME_CONFIGS:
             raise ValueError(f"parameter ~realtime_config must be one of {', '.join(REALTIME_CONFIGS)}, "
                              f"got {realtime_config!r}")
@@ -399,6 +402,10 @@ def main(argv=None) -> int:
     # the node's publisher and service threads would wait that long for the interpreter and
     # drop most of what they publish.  0.2 ms lets them in promptly.
     sys.setswitchinterval(SWITCH_INTERVAL)
+    # Threads get 2 MiB stacks instead of glibc's 8 MiB: in real time the memory is locked, and
+    # mlockall makes every stack wholly resident (24 threads x 8 MiB was 176 MiB of locked RAM).
+    # CPython itself builds with 1 MiB thread stacks on musl.
+    threading.stack_size(THREAD_STACK_SIZE)
     # Before registering anything: the master would shut down a live node of the same name.
     problems = refuse_second_instance(sys.argv if argv is None else argv)
     if problems:
@@ -468,18 +475,29 @@ def main(argv=None) -> int:
     master_watch = MasterWatch(rospy.get_name(), rosgraph_master_uri(),
                                lambda level, text: getattr(log, level)("franka_control: %s", text))
     realtime_tid = None
-    if cfg.realtime_config == "enforce":
+    if wants_realtime(cfg.realtime_config, cfg.sim_time):
         try:
             set_realtime()
         except OSError as exc:
-            rospy.logfatal(f"franka_control: realtime_config is enforce, but real-time scheduling (SCHED_FIFO) "
-                           f"is not permitted: {exc}; run as root, raise the rtprio limit, or set "
-                           f"realtime_config:=ignore")
-            services.shutdown()
-            hw.close()
-            return 2
-        realtime_tid = threading.get_native_id()
-        rospy.loginfo("franka_control: the loop runs on SCHED_FIFO (realtime_config: enforce)")
+            if cfg.realtime_config == "enforce":
+                rospy.logfatal(f"franka_control: realtime_config is enforce, but real-time scheduling (SCHED_FIFO) "
+                               f"is not permitted: {exc}; run as root, raise the rtprio limit, or set "
+                               f"realtime_config:=ignore")
+                services.shutdown()
+                hw.close()
+                return 2
+            rospy.logwarn(f"franka_control: real-time scheduling (SCHED_FIFO) is not permitted ({exc}): the loop runs "
+                          f"on ordinary scheduling and its periods will vary more (realtime_config auto; run as root "
+                          f"or raise the rtprio limit, or set realtime_config:=ignore to silence this)")
+        else:
+            realtime_tid = threading.get_native_id()
+            try:
+                lock_memory()
+                locked = ", memory locked"
+            except OSError as exc:
+                locked = f", memory not locked ({exc})"
+            rospy.loginfo(f"franka_control: the loop runs on SCHED_FIFO (realtime_config: {cfg.realtime_config}"
+                          f"{locked})")
     threading.Thread(target=_watch, args=(loop, stats_pub.publish if stats_pub else None,
                                           cfg.stats_period or 1.0, master_watch, realtime_tid),
                      name="loop_stats", daemon=True).start()
