@@ -7,7 +7,7 @@ WS    := $(ROOT)/.ws
 PY    := $(VENV)/bin/python
 PKG   := franka_robot_controller_pi
 
-.PHONY: all setup deps venv build demo demo-gripper test unit rostest lint bench flood soak experiments probe cluster-deps test-cluster mutation mutation-tools clean help
+.PHONY: all setup deps venv build demo demo-gripper test unit rostest lint bench flood soak hogs experiments probe cluster-deps test-cluster mutation mutation-tools clean help
 
 all: setup
 
@@ -18,6 +18,7 @@ help:
 	@echo "make setup        install Debian packages, the venv and build the catkin workspace"
 	@echo "make bench        write docs/BENCHMARKS.md and docs/FLOOD.md (make flood: only the latter)"
 	@echo "make soak         1 h of simulated time with random commands and faults; writes docs/SOAK.md"
+	@echo "make hogs         the paper's launch 10 min idle + 10 min moving beside 2 CPU hogs; writes docs/HOGS.md"
 	@echo "make experiments  reproduce the paper's experiments into docs/experiments/"
 	@echo "make probe        probe soft materials with the arm, identify them: docs/probing/"
 	@echo "make cluster-deps install dask.distributed for probe_material --scheduler ADDRESS"
@@ -78,6 +79,9 @@ flood: build
 
 soak: build
 	./env.sh $(PY) -m $(PKG).evaluation.soak --minutes 60 --out $(ROOT)/docs/SOAK.md
+
+hogs: build
+	./env.sh $(PY) -m $(PKG).evaluation.hogs --out $(ROOT)/docs/HOGS.md
 
 experiments: build
 	./env.sh $(PY) -m $(PKG).evaluation.experiments --out $(ROOT)/docs/experiments
