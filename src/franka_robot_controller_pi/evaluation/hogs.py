@@ -140,8 +140,10 @@ def measure(args) -> dict:
         hogs = [subprocess.Popen(cmd, env=session.env) for _ in range(args.hogs)]
         try:
             time.sleep(3.0)
-            for name, minutes, during in (("idle", args.idle_minutes, None),
-                                          ("moving", args.moving_minutes, lambda: mover.run(60.0 * args.moving_minutes))):
+            def move():
+                mover.run(60.0 * args.moving_minutes)
+
+            for name, minutes, during in (("idle", args.idle_minutes, None), ("moving", args.moving_minutes, move)):
                 t0 = time.monotonic()
                 col.run_phase(name, 60.0 * minutes, during)
                 t1 = time.monotonic()
@@ -177,8 +179,8 @@ def report(res: dict, args, load: str) -> str:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, f in res["phases"].items():
-        lines.append(f"| {name} | {f['wall']:.0f} | {f['cycles']} | {f['pace']:.4f} | {f['p50']:.2f} / {f['p99']:.2f} / "
-                     f"{f['max']:.2f} | {f['late']} | {f['lost']} | {f['reflexes']} | {f['cpu']:.2f} |")
+        lines.append(f"| {name} | {f['wall']:.0f} | {f['cycles']} | {f['pace']:.4f} | {f['p50']:.2f} / "
+                     f"{f['p99']:.2f} / {f['max']:.2f} | {f['late']} | {f['lost']} | {f['reflexes']} | {f['cpu']:.2f} |")
     g = res.get("goals", {})
     lines += ["", f"Goals sent / reached before the next: {g.get('sent', 0)} / {g.get('reached', 0)}. "
               f"CPU hogs still running at the end: {res.get('hogs_alive', 0)} of {res['hogs']}."]
