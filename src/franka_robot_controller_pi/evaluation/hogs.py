@@ -180,7 +180,8 @@ def report(res: dict, args, load: str) -> str:
     ]
     for name, f in res["phases"].items():
         lines.append(f"| {name} | {f['wall']:.0f} | {f['cycles']} | {f['pace']:.4f} | {f['p50']:.2f} / "
-                     f"{f['p99']:.2f} / {f['max']:.2f} | {f['late']} | {f['lost']} | {f['reflexes']} | {f['cpu']:.2f} |")
+                     f"{f['p99']:.2f} / {f['max']:.2f} | {f['late']} | {f['lost']} | {f['reflexes']} | "
+                     f"{f['cpu']:.2f} |")
     g = res.get("goals", {})
     lines += ["", f"Goals sent / reached before the next: {g.get('sent', 0)} / {g.get('reached', 0)}. "
               f"CPU hogs still running at the end: {res.get('hogs_alive', 0)} of {res['hogs']}."]
