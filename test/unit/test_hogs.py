@@ -40,10 +40,24 @@ def test_report_lists_each_phase_and_the_reflexes():
     moving = dict(phase, reflexes=1, reflex_lines=["reflex: panda_robot: something"])
     res = {"phases": {"idle": phase, "moving": moving}, "hogs": 2, "goals": {"sent": 100, "reached": 99},
            "hogs_alive": 2}
-    args = types.SimpleNamespace(idle_minutes=10.0, moving_minutes=10.0, goal_period=6.0)
+    args = types.SimpleNamespace(idle_minutes=10.0, moving_minutes=10.0, goal_period=6.0, launch_arg=[])
     text = hogs.report(res, args, "0.1 0.2 0.3")
     assert "| idle | 600 | 600000 | 0.9980 |" in text
     assert "| moving |" in text and "| 1 | 0.35 |" in text
     assert "Goals sent / reached before the next: 100 / 99" in text
     assert "- reflex: `reflex: panda_robot: something`" in text
     assert "2 CPU-bound processes" in text
+
+
+def test_launch_arguments_are_named_in_the_report_and_checked():
+    import pytest
+
+    phase = {"cycles": 1000, "wall": 1.0, "pace": 1.0, "p50": 1.0, "p99": 1.0, "max": 1.0, "late": 3, "lost": 3,
+             "reflexes": 0, "cpu": 0.3, "reflex_lines": []}
+    args = types.SimpleNamespace(idle_minutes=1.0, moving_minutes=1.0, goal_period=6.0, launch_arg=["realtime:=strict"])
+    text = hogs.report({"phases": {"idle": phase}, "hogs": 2}, args, "0 0 0")
+    assert "with `realtime:=strict`, otherwise its defaults" in text
+    with pytest.raises(SystemExit):
+        hogs.main(["--launch-arg", "strict"])
+    with pytest.raises(SystemExit):
+        hogs.main(["--idle-minutes", "0"])

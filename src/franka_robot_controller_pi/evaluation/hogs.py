@@ -126,7 +126,7 @@ def measure(args) -> dict:
     log = os.path.join(SOURCE_ROOT, ".ws", "hogs_roslaunch.log")
     res: dict = {"phases": {}, "hogs": args.hogs}
     hogs = []
-    with RosSession("joint_position_controller.launch", [], log) as session:
+    with RosSession("joint_position_controller.launch", list(args.launch_arg), log) as session:
         if not session.wait_for_master():
             raise RuntimeError(f"hogs: roslaunch did not come up; see {log}")
         rospy.init_node("franka_hogs_bench", anonymous=True, disable_signals=True)
@@ -167,8 +167,9 @@ def report(res: dict, args, load: str) -> str:
         f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, commit `{commit()}`.",
         f"Machine: {machine()}; load average when it started: {load}.",
         "",
-        "The paper's command, `roslaunch franka_robot_controller_pi joint_position_controller.launch` with its "
-        "defaults (real time, `realtime:=paced`, `realtime_config:=auto`), with "
+        "The paper's command, `roslaunch franka_robot_controller_pi joint_position_controller.launch` "
+        + (f"with `{' '.join(args.launch_arg)}`, otherwise its defaults" if args.launch_arg else "with its defaults")
+        + " (real time, `realtime:=paced`, `realtime_config:=auto`), with "
         f"{res['hogs']} CPU-bound processes (busy loops at the ordinary priority) beside it on this "
         f"{os.cpu_count()}-core machine: {args.idle_minutes:g} min idle, then {args.moving_minutes:g} min moving "
         f"(teleop goals for all seven joints alternating between two poses at {SPEED} rad/s, one every "
@@ -202,6 +203,8 @@ def main(argv=None) -> int:
     ap.add_argument("--idle-minutes", type=float, default=10.0)
     ap.add_argument("--moving-minutes", type=float, default=10.0)
     ap.add_argument("--goal-period", type=float, default=6.0, help="seconds between two goals")
+    ap.add_argument("--launch-arg", action="append", default=[], metavar="NAME:=VALUE",
+                    help="an argument for the launch file (repeatable), e.g. realtime:=strict; default: none")
     ap.add_argument("--hog", type=float, metavar="SECONDS", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.hog is not None:
@@ -211,6 +214,9 @@ def main(argv=None) -> int:
             ap.error(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)!r}")
     if args.hogs < 0:
         ap.error(f"--hogs must be >= 0, got {args.hogs}")
+    for a in args.launch_arg:
+        if ":=" not in a or not a.split(":=", 1)[0]:
+            ap.error(f"--launch-arg must be NAME:=VALUE, got {a!r}")
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     res = measure(args)
     text = report(res, args, load)
