@@ -101,3 +101,29 @@ def test_the_control_loop_reports_itself():
     assert out["time"] == pytest.approx(0.01) and out["reflexes"] == 0
     assert out["running"] == ["joint_position_controller_pi"] and out["rejected_commands"] == 1
     assert out["threads"] >= 1 and out["rss_kb"] > 0
+
+
+def test_gc_watch_counts_and_times_the_collections_of_each_window():
+    import gc
+
+    from franka_robot_controller_pi.robot.loop_stats import GcWatch
+
+    clock = iter([0.0, 0.004, 1.0, 1.030])  # two collections: 4 ms, then 30 ms
+    w = GcWatch(now=lambda: next(clock))
+    w._callback("start", {"generation": 0})
+    w._callback("stop", {"generation": 0})
+    w._callback("start", {"generation": 2})
+    w._callback("stop", {"generation": 2})
+    win = w.window()
+    assert win["gc_collections"] == 2 and win["gc_gen2"] == 1
+    assert abs(win["gc_max_ms"] - 30.0) < 1e-6
+    assert w.window() == {"gc_collections": 0, "gc_gen2": 0, "gc_max_ms": 0.0}  # a new window
+    real = GcWatch().install()
+    try:
+        assert real._callback in gc.callbacks
+        gc.collect()
+        win = real.window()
+        assert win["gc_collections"] >= 1 and win["gc_gen2"] >= 1 and win["gc_max_ms"] > 0.0
+    finally:
+        real.uninstall()
+    assert real._callback not in gc.callbacks

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 import time
 
 import numpy as np
@@ -126,3 +127,50 @@ def decode(text: str) -> dict:
 def process_summary() -> dict:
     """Memory and CPU time (s, all threads) of this process."""
     return {"rss_kb": rss_kb(), "pid": os.getpid(), "cpu_s": time.process_time()}
+
+
+class GcWatch:
+    """The garbage collector's collections, timed through ``gc.callbacks``: a collection runs in
+    whichever thread allocates and holds the interpreter lock throughout, so a long one stalls the
+    loop whichever thread it runs in.  :meth:`window` gives, since the previous call, how many
+    collections ran, how many of them were of the oldest generation, and the longest (ms)."""
+
+    def __init__(self, now=time.perf_counter):
+        self._now = now
+        self._start = None
+        self._count = self._gen2 = 0
+        self._max_ms = 0.0
+        self._lock = threading.Lock()
+
+    def install(self) -> GcWatch:
+        import gc
+
+        if self._callback not in gc.callbacks:
+            gc.callbacks.append(self._callback)
+        return self
+
+    def uninstall(self) -> None:
+        import gc
+
+        if self._callback in gc.callbacks:
+            gc.callbacks.remove(self._callback)
+
+    def _callback(self, phase: str, info: dict) -> None:
+        if phase == "start":
+            self._start = self._now()
+            return
+        if self._start is None:
+            return
+        ms = (self._now() - self._start) * 1e3
+        self._start = None
+        with self._lock:
+            self._count += 1
+            self._gen2 += info.get("generation") == 2
+            self._max_ms = max(self._max_ms, ms)
+
+    def window(self) -> dict:
+        with self._lock:
+            out = {"gc_collections": self._count, "gc_gen2": self._gen2, "gc_max_ms": round(self._max_ms, 3)}
+            self._count = self._gen2 = 0
+            self._max_ms = 0.0
+        return out

@@ -54,7 +54,7 @@ import time as _time
 from dataclasses import dataclass
 
 from .clocks import RealTimeClock, SimTimeClock
-from .loop_stats import LoopStats, encode, process_summary
+from .loop_stats import GcWatch, LoopStats, encode, process_summary
 from .realtime import REALTIME_CONFIGS, demote_others, lock_memory, set_realtime, wants_realtime
 
 log = logging.getLogger("franka_robot_controller_pi.franka_control")
@@ -168,6 +168,7 @@ class FrankaControlLoop:
         self.reflex_count = 0
         self._calls: collections.deque = collections.deque()  # (fn, result dict, Event) run between cycles
         self.stats = LoopStats()
+        self.gc_watch = None  # a loop_stats.GcWatch: the collections of each window in summary()
         hw.on_reflex = self._on_reflex
 
     def _on_reflex(self, violations) -> None:
@@ -212,6 +213,8 @@ class FrankaControlLoop:
         """The loop statistics since the previous call (another thread): LoopStats.summary with
         reflexes, running controllers, rejected commands, memory and threads."""
         extra = process_summary()
+        if self.gc_watch is not None:
+            extra.update(self.gc_watch.window())
         extra.update(reflexes=self.reflex_count, running=self.cm.running_names(),
                      rejected_commands=self.rejected_commands(), threads=threading.active_count())
         return self.stats.summary(extra)
@@ -453,6 +456,7 @@ def main(argv=None) -> int:
     root_nh = RosNodeHandle("/")
     cm = ControllerManager(hw, root_nh, PluginRegistry())
     loop = FrankaControlLoop(hw, cm)
+    loop.gc_watch = GcWatch().install()
     services = ControllerManagerServices(cm, "/controller_manager")
     ErrorRecoveryServer(loop)
     robot_services = FrankaServices(loop)
