@@ -471,7 +471,8 @@ def bench_render(frames: int) -> dict:
     """In-process cost of one camera frame (default config and scene, the arm at the start pose,
     where the table fills both pictures): the two renders, and the depth processing plus the
     coloured point cloud, CPU ms; the colour render also with every link of the arm drawn (what
-    hiding the links the imager cannot see saves)."""
+    hiding the links the imager cannot see saves), and a whole frame of a scene that has not moved
+    (the renders reused, what the arm at rest costs)."""
     from ..hardware.scene import default_scene_path, load_scene
     from ..sensors import camera_model as cm
     from ..sensors.camera_config import load_camera_config
@@ -479,12 +480,13 @@ def bench_render(frames: int) -> dict:
 
     cfg = load_camera_config()
     parts = {"colour render": [], "depth render": [], "depth processing + point cloud": [],
-             "colour render, every link drawn": []}
+             "colour render, every link drawn": [], "a frame of a still scene (both renders reused)": []}
     with CameraRenderer(cfg, load_scene(default_scene_path())) as r:
         proc = DepthProcessor(cfg, r.depth_intr)
         color_T_depth = np.linalg.inv(r.parent_T_color) @ r.parent_T_depth
         pc = time.process_time  # this process's CPU: what the frame costs, whatever else the machine runs
         for _ in range(frames):
+            r.reuse = False  # every render made: what a frame costs while the scene moves
             r.cull = True
             a = pc()
             color = r.render_color()
@@ -501,6 +503,15 @@ def bench_render(frames: int) -> dict:
             parts["depth render"].append(c - b)
             parts["depth processing + point cloud"].append(d - c)
             parts["colour render, every link drawn"].append(e - d)
+            r.reuse, r.cull = True, True
+            r.render_color()
+            r.render_depth()  # the pictures to reuse
+            f = pc()
+            color = r.render_color()
+            depth = r.render_depth()
+            z = proc.millimetres(depth.depth) * 1e-3
+            cm.colored_point_cloud(z, r.depth_intr, color.rgb, r.color_intr, color_T_depth)
+            parts["a frame of a still scene (both renders reused)"].append(pc() - f)
     out = {k: percentiles(np.array(v) * 1e3) for k, v in parts.items()}
     frame = sum(out[k]["median"] for k in ("colour render", "depth render", "depth processing + point cloud"))
     out["frame_ms"] = frame
