@@ -25,9 +25,17 @@ SPEED = 0.005  # rad/s, the flood benchmark's motion
 STRICT = NodeConfig(realtime="strict")
 
 
-def _late_cycles(controller: str, seed: int, max_burst: int, seconds: float, late_probability: float = 0.1):
+def _burst(rng, max_burst: int) -> int:
+    """Lost packets of one late cycle, shaped like the flood benchmark's (about 2 lost per late
+    cycle, a long tail): mostly short, one in four uniform over 1..max_burst."""
+    if rng.random() < 0.25:
+        return int(rng.integers(1, max_burst + 1))
+    return min(int(rng.geometric(0.5)), max_burst)
+
+
+def _late_cycles(controller: str, seed: int, max_burst: int, seconds: float, late_probability: float = 0.07):
     """Drive the loop as the strict real-time node does: measured periods with sub-millisecond
-    jitter, and with ``late_probability`` a cycle 1..``max_burst`` ms late.  After a reflex
+    jitter, and with ``late_probability`` (the flood's 7 %) a cycle 1..``max_burst`` ms late.  After a reflex
     (only communication_constraints_violation is acceptable) let the arm come to rest, recover
     and restart the motion.  Returns (reflex messages, largest |commanded velocity| of joint 1,
     robot seconds stepped)."""
@@ -52,7 +60,7 @@ def _late_cycles(controller: str, seed: int, max_burst: int, seconds: float, lat
         start_motion()
         reflexes, worst, stepped = [], 0.0, 0.0
         while stepped < seconds:
-            late = int(rng.integers(1, max_burst + 1)) if rng.random() < late_probability else 0
+            late = _burst(rng, max_burst) if rng.random() < late_probability else 0
             period = (late + 1) * fci.DT + rng.uniform(-0.45, 0.45) * fci.DT
             missed = missed_cycles(STRICT, period)
             t += period
@@ -88,7 +96,7 @@ def test_bursts_up_to_60_lost_packets_only_ever_end_in_a_communication_reflex(se
     """As the flood benchmark's late cycles (up to ~60 ms): a burst of 20 or more is a
     communication_constraints_violation, nothing else, and the motion is never commanded
     faster than it was planned."""
-    reflexes, worst, _ = _late_cycles(TRAP, seed, 60, 12.0, late_probability=0.02)
+    reflexes, worst, _ = _late_cycles(TRAP, seed, 60, 12.0)
     assert reflexes, "no burst of 20 lost packets: the test did not test the reflex"
     assert all("communication_constraints_violation" in r and ";" not in r for r in reflexes), reflexes
     assert worst <= 2 * SPEED, f"a {SPEED} rad/s motion was commanded at {worst:.4g} rad/s"

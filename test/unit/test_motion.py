@@ -880,6 +880,25 @@ def test_jerk_limited_step_when_done_holds_the_last_state():
     assert gen.q[0] == q0[0]
 
 
+def test_jerk_limited_advance_is_that_many_steps_and_zero_stays():
+    """advance(n) after lost packets lands where n single steps land (the robot's time)."""
+    q0 = np.deg2rad([0, -45, 0, -100, 0, 90, 45])
+    a, b = JerkLimitedGenerator(fci_safe_limits(FCI_LIMITS)), JerkLimitedGenerator(fci_safe_limits(FCI_LIMITS))
+    for gen in (a, b):
+        gen.reset(q0)
+        gen.set_goal([0.3], [0.5], [0])
+    for n in (1, 7, 0, 20, 3):
+        ref = None
+        for _ in range(n):
+            ref = b.step()
+        got = a.advance(n)
+        if ref is None:  # zero steps: the commanded state stays
+            ref = (b.q, b.v, b.acc)
+        for x, y in zip(got, ref):
+            np.testing.assert_array_equal(x, y)
+    assert a.q[0] > q0[0]
+
+
 def test_fci_safe_limits_values():
     k = 0.99 * 0.5
     lim = fci_safe_limits(FCI_LIMITS, 0.5)

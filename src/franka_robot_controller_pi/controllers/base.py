@@ -31,6 +31,7 @@ import numpy as np
 
 from ..control.controller_interface import ControllerBase, ControllerError
 from ..control.realtime_buffer import RealtimeBuffer
+from ..hardware import fci
 from ..panda.limits import FCI_LIMITS, JOINT_NAMES, NUM_JOINTS
 from .joint_command import CommandError, CommandTable
 from .rejections import RejectionLog
@@ -46,8 +47,11 @@ VELOCITY_COMMAND_TOPIC = "/franka_robot/teleop_cmd_vel"
 #: goals (one per cycle) would otherwise publish the status at 1 kHz.
 SEQ_STATUS_INTERVAL = 0.01
 #: Longest period the motion generators integrate in one cycle (s); a longer gap (a paused
-#: simulation) is not turned into a jump of the command.
-MAX_PERIOD = 0.01
+#: simulation) is not turned into a jump of the command.  The longest period of a motion the
+#: robot goes on with: 19 lost packets and the received one (the 20th lost in a row is a
+#: communication reflex).  A shorter clamp would leave the command behind the robot's
+#: extrapolation of the lost packets after a late cycle: a step backwards (docs/FLOOD.md).
+MAX_PERIOD = fci.MAX_CONSECUTIVE_LOST * fci.DT
 _MISSING = object()
 
 

@@ -8,10 +8,11 @@ for the other position controllers).  A new goal is accepted at any moment and R
 from the current commanded position, velocity and acceleration; all joints arrive together.
 
 Timing: Ruckig's time step is fixed at construction (1 ms).  Each update() advances the
-trajectory by exactly that 1 ms whatever the measured period: the FCI receives one packet per
-millisecond, and a command integrated at the measured (jittery) period would put the jitter
-into the velocity the FCI differentiates.  In a simulation running slower than real time the
-motion simply takes more wall-clock time.
+trajectory by the robot's period in whole milliseconds (as libfranka's franka::Duration; the
+loop passes (lost packets + 1) ms, never a jittery measured period): one step per cycle
+normally, and after a late cycle as many as the robot extrapolated, so the command does not
+fall behind the extrapolated one (a step backwards the rate limiter chases).  In a simulation
+running slower than real time the motion simply takes more wall-clock time.
 
 Parameters: joint_names, command_topic, speed_factor ([MIN_SPEED_FACTOR, 1] = [0.01, 1], 1.0;
 slower than 1 % of the FCI limits is not a useful motion), goal_tolerance (rad), status_rate
@@ -22,7 +23,7 @@ about 97 minutes, inside the 7600 s Ruckig plans.
 from __future__ import annotations
 
 from ..hardware.hardware_interface import PositionJointInterface
-from .base import PositionGoalController, param_float
+from .base import PositionGoalController, param_float, sanitize_period
 from .joint_command import parse_position_command
 from .motion import NOMINAL_PERIOD, JerkLimitedGenerator, fci_safe_limits
 
@@ -59,7 +60,7 @@ class JointPositionJerkLimitedController(PositionGoalController):
     def update(self, time: float, period: float) -> None:
         q = self._read_positions()
         self._take_commands()
-        q_cmd, _, _ = self.generator.step()
+        q_cmd, _, _ = self.generator.advance(round(sanitize_period(period) / NOMINAL_PERIOD))
         for h, c in zip(self.handles, q_cmd):
             h.set_command(c)
         done = self.generator.done

@@ -592,9 +592,9 @@ class JerkLimitedGenerator:
     """Online Ruckig: every ``step()`` advances the trajectory by the fixed ``dt``.
 
     Ruckig's time step is fixed at construction (1 ms, the FCI's packet period); the
-    controller calls ``step()`` once per control cycle whatever the measured period, so the
-    trajectory is integrated at the nominal 1 ms the FCI sees.  ``set_goal`` can be called at
-    any moment: Ruckig replans from the current commanded (q, v, a).  All joints are time
+    controller calls ``advance(n)`` with the robot's period in whole milliseconds (1 per
+    cycle, more after lost packets), so the trajectory is integrated at the 1 ms the FCI sees.
+    ``set_goal`` can be called at any moment: Ruckig replans from the current commanded (q, v, a).  All joints are time
     synchronised.  Per joint the velocity limit is min(speed from the goal, limits.dq_max).
     """
 
@@ -682,6 +682,14 @@ class JerkLimitedGenerator:
             # Should not happen with validated goals: brake to rest in place, jerk-limited.
             self.error = str(res)
             self._brake()
+        return self.q.copy(), self.v.copy(), self.acc.copy()
+
+    def advance(self, steps: int) -> tuple:
+        """``steps`` dt further (0: stay); returns copies of the commanded (q, v, a)."""
+        for _ in range(steps - 1):
+            self.step()
+        if steps >= 1:
+            return self.step()
         return self.q.copy(), self.v.copy(), self.acc.copy()
 
     @property

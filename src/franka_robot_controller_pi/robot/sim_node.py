@@ -14,8 +14,9 @@ services (:mod:`franka_services`); in simulated time it publishes ``/clock``.  P
   only delays the robot, which then runs on (robot time falls behind the wall clock by the stall;
   nothing is lost).  ``strict``: the real robot's view: a cycle the loop is late for is a lost
   command packet (the robot extrapolates it), 20 in a row are a communication_constraints_violation
-  reflex, and controllers get the measured period.  A simulator's host stalls are not the robot's
-  fault, so paced is the default; strict is for studying what lateness does to a real Panda.
+  reflex, and controllers get the robot's period (lost packets + 1 ms, as libfranka's).  A
+  simulator's host stalls are not the robot's fault, so paced is the default; strict is for
+  studying what lateness does to a real Panda.
 * ``~speed`` (1.0): simulated-time pace, x real time; 0 = as fast as possible.
 * ``~rate_limiting`` (true), ``~cutoff_frequency`` (100): libfranka's command processing.
 * ``~internal_controller`` (franka_sim.yaml's, joint_impedance): what tracks Cartesian commands,
@@ -179,7 +180,10 @@ class FrankaControlLoop:
         """One control cycle.  ``missed``: robot milliseconds that passed without a command
         because the loop was late (real-time mode); the robot steps through them on its own,
         extrapolating the last command as libfranka does for lost packets, so the physics stays
-        on the wall clock and the controller's measured ``period`` matches what happened."""
+        on the wall clock.  ``period`` (measured) goes to the statistics; the controllers get
+        the robot's period, (missed + 1) ms, as libfranka's franka::Duration (ms resolution):
+        a controller that advanced by the measured period instead would send a command ahead
+        of or behind the extrapolated one, a step the rate limiter chases with full jerk."""
         self.time = time
         if self._recover.is_set():
             self._recover.clear()
@@ -192,9 +196,10 @@ class FrankaControlLoop:
             self.hw.read(t_k, DT)
             self.hw.write(t_k, DT, lost=True)
             self.hw.step()
-        self.hw.read(time, period)
-        self.cm.update(time, period)
-        self.hw.write(time, period)
+        robot_period = (missed + 1) * DT
+        self.hw.read(time, robot_period)
+        self.cm.update(time, robot_period)
+        self.hw.write(time, robot_period)
         self.hw.step()
         self.stats.record(time, period, missed)
 
