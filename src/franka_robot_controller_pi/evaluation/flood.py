@@ -7,7 +7,10 @@ processes each publishing sensor_msgs/JointState at ``--rate`` Hz on
 ``/franka_robot/teleop_cmd`` for ``--seconds``: first invalid goals (NaN, all rejected), then
 valid ones (the motion's own goal again, each accepted and replanned).  Reports the period
 percentiles of each phase, late cycles, lost packets, reflexes, how many messages were sent and
-rejected, and how many log lines the rejections cost.  Written to ``--out``
+rejected, and how many log lines the rejections cost.  Before each phase the motion must be
+running (:class:`MotionKeeper`): after a reflex the benchmark runs error recovery and sends the
+goal again, and a phase whose motion cannot be restarted is reported as not measured; the
+report lists the controllers that ran during each phase.  Written to ``--out``
 (docs/FLOOD.md).  A measurement on a shared machine, not a test.
 
 ``--publish KIND`` runs one flooding publisher (the benchmark starts them as child processes).
@@ -32,6 +35,65 @@ from ..robot.loop_stats import decode, hist_percentile, merge_hist
 TOPIC = "/franka_robot/teleop_cmd"
 STATS = "/franka_control/loop_stats"
 GOAL, SPEED = 1.2, 0.005  # panda_joint1: 240 s of cruise, longer than every phase together
+#: The controller whose motion the floods run against; a phase without it measures nothing.
+MOTION = "joint_position_controller_pi"
+#: Seconds after (re)starting the motion before measuring: through the acceleration phase.
+SETTLE = 3.0
+
+
+class MotionKeeper:
+    """Before each phase: the motion must be running, or the phase measures nothing (a reflex
+    in the previous phase stops the controller, and its NaN goals are then not even rejected).
+
+    ``running()`` lists the running controllers (a loop_stats summary taken now),
+    ``recover()`` runs franka_control's error recovery (which clears a reflex and restarts the
+    controllers it stopped) and returns (ok, message), ``start()`` starts :data:`MOTION`
+    (returns ok), ``send_goal()`` sends the motion's goal, ``wait(s)`` lets ``s`` s pass.
+    :meth:`ensure` returns (running, what was done) for the report."""
+
+    def __init__(self, running, recover, start, send_goal, wait, motion: str = MOTION, settle: float = SETTLE):
+        self.running, self.recover, self.start = running, recover, start
+        self.send_goal, self.wait = send_goal, wait
+        self.motion, self.settle = motion, settle
+
+    def ensure(self) -> tuple:
+        if self.motion in self.running():
+            return True, "running"
+        ok, message = self.recover()
+        done = [f"error recovery: {message}" if ok else f"error recovery failed: {message}"]
+        if self.motion not in self.running():
+            started = self.start()
+            done.append(f"started {self.motion}" if started else f"starting {self.motion} failed")
+        self.send_goal()
+        self.wait(self.settle)
+        if self.motion in self.running():
+            return True, "restarted (" + "; ".join(done) + ")"
+        return False, f"{self.motion} not running after " + "; ".join(done)
+
+
+def phase_controllers(summaries: list, motion: str = MOTION) -> dict:
+    """Which controllers ran during a phase, from its loop_stats summaries (each lists those
+    running when it was taken): ``always`` (in every summary), ``sometimes`` (in some),
+    ``motion_ran`` (the motion was running when the phase began: the phase measured something),
+    ``motion_stopped_after`` (s into the phase when a summary first missed it, or None) and a
+    one-line ``text`` for the report."""
+    sets = [set(s.get("running", [])) for s in summaries]
+    if not sets:
+        return {"always": [], "sometimes": [], "motion_ran": False, "motion_stopped_after": None,
+                "text": "unknown (no loop statistics)"}
+    always = set.intersection(*sets)
+    sometimes = set.union(*sets) - always
+    t0 = summaries[0].get("time", 0.0)
+    stopped = next((s.get("time", 0.0) - t0 for s, r in zip(summaries, sets) if motion not in r), None)
+    ran = motion in sets[0]
+    parts = sorted(always) + [f"{name} (part of the phase)" for name in sorted(sometimes)]
+    text = ", ".join(parts) or "none"
+    if not ran:
+        text += f"; {motion} NOT running: phase not measured"
+    elif stopped is not None:
+        text += f"; {motion} stopped about {stopped:.0f} s into the phase"
+    return {"always": sorted(always), "sometimes": sorted(sometimes), "motion_ran": ran,
+            "motion_stopped_after": stopped, "text": text}
 
 
 def publish(kind: str, rate: float, seconds: float, goal: float = GOAL, speed: float = SPEED) -> int:
@@ -90,6 +152,18 @@ class Collector:
             if self.phase is not None:
                 self.logs.setdefault(self.phase, []).append(msg.msg)
 
+    def fresh(self, timeout: float = 5.0) -> dict:
+        """The first summary that arrives from now on ({} on timeout)."""
+        with self._lock:
+            before = self.last
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self._lock:
+                if self.last is not before and self.last is not None:
+                    return self.last
+            time.sleep(0.05)
+        return {}
+
     def run_phase(self, name: str, seconds: float, during=None) -> None:
         with self._lock:
             self.phase = name
@@ -119,6 +193,7 @@ class Collector:
             "reflexes_total": last.get("reflexes", 0),
             "rejected": last.get("rejected_commands", 0) - first.get("rejected_commands", 0),
             "running": last.get("running", []),
+            "controllers": phase_controllers(summaries),
             "log_lines": len(logs),
             "reject_log_lines": sum("rejected" in m for m in logs),
             "reflex_lines": [m for m in logs if "reflex" in m][:3],
@@ -163,17 +238,57 @@ def measure(args, realtime_config: str = "ignore") -> dict:
         end = time.monotonic() + 20.0
         while pub.get_num_connections() == 0 and time.monotonic() < end:
             time.sleep(0.05)
-        pub.publish(JointState(name=["panda_joint1"], position=[GOAL], velocity=[SPEED]))
-        time.sleep(3.0)  # through the acceleration phase: cruising from here on
-        col.run_phase("no flood", args.baseline)
-        for kind in args.kinds:
-            name = f"{args.publishers} x {args.rate:g} Hz {kind}"
-            col.run_phase(name, args.seconds, lambda k=kind, n=name: res["sent"].__setitem__(
-                n, flood(k, args.publishers, args.rate, args.seconds, session.env)))
-            time.sleep(2.0)
-        for phase in ["no flood"] + [f"{args.publishers} x {args.rate:g} Hz {k}" for k in args.kinds]:
-            res["phases"][phase] = col.figures(phase)
+
+        def send_goal():
+            pub.publish(JointState(name=["panda_joint1"], position=[GOAL], velocity=[SPEED]))
+
+        send_goal()
+        time.sleep(SETTLE)  # through the acceleration phase: cruising from here on
+        keeper = MotionKeeper(lambda: col.fresh().get("running", []), _ros_recover, _ros_start_motion, send_goal,
+                              time.sleep)
+        phases = [("no flood", None)] + [(f"{args.publishers} x {args.rate:g} Hz {k}", k) for k in args.kinds]
+        for name, kind in phases:
+            # a reflex in the previous phase stopped the motion: recover and restart it, or say so
+            ok, note = keeper.ensure()
+            res.setdefault("prepared", {})[name] = note
+            if not ok:
+                res["phases"][name] = {"skipped": note}
+                continue
+            if kind is None:
+                col.run_phase(name, args.baseline)
+            else:
+                col.run_phase(name, args.seconds, lambda k=kind, n=name: res["sent"].__setitem__(
+                    n, flood(k, args.publishers, args.rate, args.seconds, session.env)))
+                time.sleep(2.0)
+            res["phases"][name] = col.figures(name)
     return res
+
+
+def _ros_recover() -> tuple:
+    """franka_control's error recovery action: (ok, its message)."""
+    import actionlib
+    import rospy
+    from franka_msgs.msg import ErrorRecoveryAction, ErrorRecoveryGoal
+
+    client = actionlib.SimpleActionClient("/franka_control/error_recovery", ErrorRecoveryAction)
+    if not client.wait_for_server(rospy.Duration(10.0)):
+        return False, "no /franka_control/error_recovery server"
+    client.send_goal(ErrorRecoveryGoal())
+    if not client.wait_for_result(rospy.Duration(30.0)):
+        return False, "no result within 30 s"
+    return client.get_state() == actionlib.GoalStatus.SUCCEEDED, client.get_goal_status_text() or "done"
+
+
+def _ros_start_motion() -> bool:
+    import rospy
+    from controller_manager_msgs.srv import SwitchController
+
+    try:
+        rospy.wait_for_service("/controller_manager/switch_controller", timeout=10.0)
+        return bool(rospy.ServiceProxy("/controller_manager/switch_controller", SwitchController)(
+            start_controllers=[MOTION], stop_controllers=[], strictness=2, start_asap=False, timeout=5.0).ok)
+    except (rospy.ROSException, rospy.ServiceException):
+        return False
 
 
 def realtime_permitted() -> bool:
@@ -186,24 +301,35 @@ def realtime_permitted() -> bool:
 
 
 def _table(res: dict) -> list:
-    base = res["phases"]["no flood"]
+    base = res["phases"].get("no flood", {})
     lines = [
         "| phase | cycles | period p50 / p99 / max (ms) | p99 − no flood (ms) | late cycles | lost packets | "
         "reflexes | rejected | log lines (of them rejections) | franka_control CPU (cores) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, f in res["phases"].items():
-        diff = f["p99"] - base["p99"]
+        if "skipped" in f or not f.get("controllers", {}).get("motion_ran", True):
+            why = f.get("skipped") or f["controllers"]["text"]
+            lines.append(f"| {name} | not measured: {why} | | | | | | | | |")
+            continue
+        diff = f["p99"] - base["p99"] if "p99" in base else float("nan")
         lines.append(
             f"| {name} | {f['cycles']} | {f['p50']:.2f} / {f['p99']:.2f} / {f['max']:.2f} | "
             f"{'' if name == 'no flood' else f'{diff:+.2f}'} | {f['late']} | {f['lost']} | {f['reflexes']} | "
             f"{f['rejected']} | {f['log_lines']} ({f['reject_log_lines']}) | {f['cpu']:.2f} |")
     lines += ["", "Messages sent by each publisher: " + "; ".join(
         f"{name}: {', '.join(s.split()[1] for s in sent)}" for name, sent in res["sent"].items()) + "."]
-    last = list(res["phases"].values())[-1]
-    lines += [f"Controllers running at the end: {', '.join(last['running']) or 'none'}; reflexes in the whole run: "
-              f"{last['reflexes_total']}; franka_control RSS {last['rss_mb']:.0f} MB."]
-    for f in res["phases"].values():
+    lines += ["", "Controllers running during each phase (from the loop statistics), and what was done before it "
+                  f"(a reflex stops {MOTION}: error recovery and a new goal restart it):", ""]
+    for name, f in res["phases"].items():
+        during = f.get("controllers", {}).get("text", "not run")
+        lines.append(f"- {name}: {during}; before it: {res.get('prepared', {}).get(name, '?')}.")
+    measured = [f for f in res["phases"].values() if "skipped" not in f]
+    if measured:
+        last = measured[-1]
+        lines += ["", f"Controllers running at the end: {', '.join(last['running']) or 'none'}; reflexes in the whole "
+                      f"run: {last['reflexes_total']}; franka_control RSS {last['rss_mb']:.0f} MB."]
+    for f in measured:
         for line in f["reflex_lines"]:
             lines.append(f"- reflex: `{line}`")
     return lines
@@ -224,6 +350,8 @@ def report(results: dict, args, load: str) -> str:
         f"`{TOPIC}` for {args.seconds:g} s (invalid: a NaN goal, all rejected; valid: the motion's own goal, "
         f"each accepted and replanned). Periods from `{STATS}` (0.01 ms bins). Goal: no reflex, p99 period "
         "within 0.1 ms of the figure without flood, rejected input logged once per cause and throttled. "
+        f"Before each phase {MOTION} must be running: after a reflex the benchmark runs error recovery and sends "
+        "the goal again; a phase it could not restart, or that began without the motion, is marked not measured. "
         "A measurement on a shared machine, not a test (test/rostest/flood.test asserts the behaviour in "
         "simulated time).",
         "",
