@@ -231,8 +231,9 @@ def measure(args, realtime_config: str = "ignore") -> dict:
             raise RuntimeError(f"flood: roslaunch did not come up; see {log}")
         if not rospy.core.is_initialized():
             rospy.init_node("franka_flood_bench", anonymous=True, disable_signals=True)
-        if not wait_for_controller("joint_position_controller_pi"):
-            raise RuntimeError(f"flood: the trapezoid controller did not start; see {log}")
+        # Not fatal: a reflex right after the spawner started it (a loaded machine, ignore) stops it
+        # again; the keeper below recovers and restarts it, or marks the phases not measured.
+        wait_for_controller(MOTION)
         col = Collector()
         pub = rospy.Publisher(TOPIC, JointState, queue_size=1, latch=True)
         end = time.monotonic() + 20.0
