@@ -1068,3 +1068,35 @@ def test_idle_joints_have_zero_duration_and_a_reset_ramp_is_not_limited():
     assert ramp.limited[0]
     ramp.reset()
     assert not ramp.limited.any()
+
+
+@pytest.mark.parametrize("start_j3, start_j1, speeds", [
+    (-2.8972, -2.5, (0.001, 0.5)), (-2.8972, 0.0, (0.001, 1.0)), (-2.8972, 2.8972, (0.001, 2.0)),
+    (-2.5, 2.8972, (0.001, 1.0)),
+])
+def test_jerk_limited_plans_a_very_long_motion_beside_a_fast_joint(start_j3, start_j1, speeds):
+    """Ruckig's time synchronisation raised RuckigError ("error in step 2 ... t sync 5794 s") for
+    joint 3 over 5.8 rad at the smallest speed with joint 1 at 0.5-2 rad/s beside it (hypothesis
+    found it in test_planning_total).  The plan now succeeds (phase synchronisation): no error,
+    the duration the slow joint needs, both joints arriving, every sample within the limits and
+    the asked speeds; and the next goal plans with time synchronisation again."""
+    lim = fci_safe_limits(FCI_LIMITS, 1.0)
+    gen = JerkLimitedGenerator(lim)
+    q0 = np.array(START_POSE, dtype=float)
+    q0[2], q0[0] = start_j3, start_j1
+    gen.reset(q0)
+    gen.set_goal([2.8972, -2.8972], list(speeds), [2, 0])
+    q, v, a = gen.step()
+    assert gen.error is None, gen.error
+    slowest = abs(2.8972 - start_j3) / 0.001
+    assert slowest <= gen.duration <= slowest + 10.0
+    np.testing.assert_allclose(gen.end_position()[[2, 0]], [2.8972, -2.8972], atol=1e-9)
+    for _ in range(2000):
+        q, v, a = gen.step()
+        assert abs(v[2]) <= 0.001 + 1e-9 and abs(v[0]) <= speeds[1] + 1e-9
+        assert np.all(np.abs(a) <= lim.ddq_max + 1e-9)
+    import ruckig
+
+    assert gen._inp.synchronization == ruckig.Synchronization.Phase
+    gen.set_goal([start_j1 + 0.1 if start_j1 < 2.0 else start_j1 - 0.1], [speeds[1]], [0])
+    assert gen._inp.synchronization == ruckig.Synchronization.Time

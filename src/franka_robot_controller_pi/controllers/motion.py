@@ -599,9 +599,11 @@ class JerkLimitedGenerator:
     """
 
     def __init__(self, limits: JointLimits, dt: float = NOMINAL_PERIOD):
-        from ruckig import InputParameter, OutputParameter, Result, Ruckig
+        from ruckig import InputParameter, OutputParameter, Result, Ruckig, RuckigError, Synchronization
 
         self._Result = Result
+        self._RuckigError = RuckigError
+        self._Sync = Synchronization
         n = NUM_JOINTS
         self.n, self.dt = n, float(dt)
         self.limits = limits
@@ -635,6 +637,7 @@ class JerkLimitedGenerator:
         inp.target_velocity = [0.0] * self.n
         inp.target_acceleration = [0.0] * self.n
         inp.max_velocity = list(self.limits.dq_max)
+        inp.synchronization = self._Sync.Time
         self.done = True
         self.error = None
 
@@ -645,6 +648,7 @@ class JerkLimitedGenerator:
             raise ValueError(f"goal {g.tolist()} outside the limits")
         target = list(self._inp.target_position)
         vmax = list(self._inp.max_velocity)
+        self._inp.synchronization = self._Sync.Time  # see _update
         s = None if speed is None else _per_joint(speed, len(idx), "speed")
         for k, j in enumerate(idx):
             target[j] = float(g[k])
@@ -660,10 +664,7 @@ class JerkLimitedGenerator:
         """One dt further; returns copies of the commanded (q, v, a)."""
         if self.done:
             return self.q.copy(), self.v.copy(), self.acc.copy()
-        try:
-            res = self._otg.update(self._inp, self._out)
-        except ValueError as exc:  # a result code this binding's enum does not know (e.g. -101)
-            res = f"Ruckig error: {exc}"
+        res = self._update()
         if res == self._Result.Working or res == self._Result.Finished:
             out = self._out
             self.q[:] = out.new_position
@@ -683,6 +684,26 @@ class JerkLimitedGenerator:
             self.error = str(res)
             self._brake()
         return self.q.copy(), self.v.copy(), self.acc.copy()
+
+    def _update(self):
+        """Ruckig's update, its failures as a string instead of an exception.  Ruckig's time
+        synchronisation fails numerically for very long motions with a faster joint beside a slow
+        long one (0.001 rad/s over 5.8 rad with a joint at 0.5 rad/s beside it: "error in step 2
+        ... t sync 5794 s"); that plan is then tried once more with phase synchronisation (every
+        joint on the slowest one's profile, scaled: the same arrival time, a straight line in
+        joint space), which has no such step.  The next goal plans with time synchronisation again."""
+        try:
+            return self._otg.update(self._inp, self._out)
+        except ValueError as exc:  # a result code this binding's enum does not know (e.g. -101)
+            return f"Ruckig error: {exc}"
+        except self._RuckigError as exc:
+            if self._inp.synchronization == self._Sync.Phase:
+                return f"Ruckig error: {exc}"
+        self._inp.synchronization = self._Sync.Phase
+        try:
+            return self._otg.update(self._inp, self._out)
+        except (ValueError, self._RuckigError) as exc:
+            return f"Ruckig error: {exc}"
 
     def advance(self, steps: int) -> tuple:
         """``steps`` dt further (0: stay); returns copies of the commanded (q, v, a)."""
@@ -713,7 +734,7 @@ class JerkLimitedGenerator:
         inp.target_acceleration = [0.0] * self.n
         try:
             res = self._otg.update(inp, self._out)
-        except ValueError:
+        except (ValueError, self._RuckigError):
             res = None
         if res == self._Result.Working or res == self._Result.Finished:
             self.q[:] = self._out.new_position
