@@ -43,8 +43,9 @@ def test_report_lists_each_phase_and_the_reflexes():
     args = types.SimpleNamespace(idle_minutes=10.0, moving_minutes=10.0, goal_period=6.0, launch_arg=[])
     text = hogs.report(res, args, "0.1 0.2 0.3")
     assert "| idle | 600 | 600000 | 0.9980 |" in text
-    assert "| moving |" in text and "| 1 | 0.35 |" in text
+    assert "| moving |" in text and "| 1 | 0 | 0.35 |" in text
     assert "Goals sent / reached before the next: 100 / 99" in text
+    assert "flooding" not in text
     assert "- reflex: `reflex: panda_robot: something`" in text
     assert "2 CPU-bound processes" in text
 
@@ -61,3 +62,12 @@ def test_launch_arguments_are_named_in_the_report_and_checked():
         hogs.main(["--launch-arg", "strict"])
     with pytest.raises(SystemExit):
         hogs.main(["--idle-minutes", "0"])
+
+
+def test_flooders_are_named_in_the_report():
+    phase = {"cycles": 1000, "wall": 1.0, "pace": 1.0, "p50": 1.0, "p99": 1.0, "max": 1.0, "late": 0, "lost": 0,
+             "reflexes": 0, "rejected": 51234, "cpu": 0.3, "reflex_lines": []}
+    args = types.SimpleNamespace(idle_minutes=1.0, moving_minutes=1.0, goal_period=6.0, launch_arg=[])
+    text = hogs.report({"phases": {"idle": phase}, "hogs": 2, "flood": 3}, args, "0 0 0")
+    assert "and 3 publishers flooding `/franka_robot/teleop_cmd` with invalid (NaN) goals at 1 kHz each" in text
+    assert "| 0 | 51234 | 0.30 |" in text

@@ -124,7 +124,7 @@ def measure(args) -> dict:
     from .flood import Collector
 
     log = os.path.join(SOURCE_ROOT, ".ws", "hogs_roslaunch.log")
-    res: dict = {"phases": {}, "hogs": args.hogs}
+    res: dict = {"phases": {}, "hogs": args.hogs, "flood": args.flood}
     hogs = []
     with RosSession("joint_position_controller.launch", list(args.launch_arg), log) as session:
         if not session.wait_for_master():
@@ -138,6 +138,9 @@ def measure(args) -> dict:
         total = 60.0 * (args.idle_minutes + args.moving_minutes) + 60.0
         cmd = [sys.executable, "-m", "franka_robot_controller_pi.evaluation.hogs", "--hog", str(total)]
         hogs = [subprocess.Popen(cmd, env=session.env) for _ in range(args.hogs)]
+        flood = [sys.executable, "-m", "franka_robot_controller_pi.evaluation.flood", "--publish", "invalid",
+                 "--rate", "1000", "--seconds", str(total)]
+        hogs += [subprocess.Popen(flood, env=session.env, stdout=subprocess.DEVNULL) for _ in range(args.flood)]
         try:
             time.sleep(3.0)
             def move():
@@ -170,29 +173,34 @@ def report(res: dict, args, load: str) -> str:
         "The paper's command, `roslaunch franka_robot_controller_pi joint_position_controller.launch` "
         + (f"with `{' '.join(args.launch_arg)}`, otherwise its defaults" if args.launch_arg else "with its defaults")
         + " (real time, `realtime:=paced`, `realtime_config:=auto`), with "
-        f"{res['hogs']} CPU-bound processes (busy loops at the ordinary priority) beside it on this "
+        f"{res['hogs']} CPU-bound processes (busy loops at the ordinary priority) "
+        + (f"and {res['flood']} publishers flooding `/franka_robot/teleop_cmd` with invalid (NaN) goals at 1 kHz "
+           "each " if res.get("flood") else "")
+        + "beside it on this "
         f"{os.cpu_count()}-core machine: {args.idle_minutes:g} min idle, then {args.moving_minutes:g} min moving "
         f"(teleop goals for all seven joints alternating between two poses at {SPEED} rad/s, one every "
         f"{args.goal_period:g} s). Goal: zero reflexes. Figures from `/franka_control/loop_stats`.",
         "",
         "| phase | wall time (s) | cycles (robot ms) | robot time / wall time | period p50 / p99 / max (ms) | "
-        "late cycles | lost packets | reflexes | franka_control CPU (cores) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "late cycles | lost packets | reflexes | rejected commands | franka_control CPU (cores) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, f in res["phases"].items():
         lines.append(f"| {name} | {f['wall']:.0f} | {f['cycles']} | {f['pace']:.4f} | {f['p50']:.2f} / "
                      f"{f['p99']:.2f} / {f['max']:.2f} | {f['late']} | {f['lost']} | {f['reflexes']} | "
-                     f"{f['cpu']:.2f} |")
+                     f"{f.get('rejected', 0)} | {f['cpu']:.2f} |")
     g = res.get("goals", {})
     lines += ["", f"Goals sent / reached before the next: {g.get('sent', 0)} / {g.get('reached', 0)}. "
-              f"CPU hogs still running at the end: {res.get('hogs_alive', 0)} of {res['hogs']}."]
+              f"Hogs and flooders still running at the end: {res.get('hogs_alive', 0)} of "
+              f"{res['hogs'] + res.get('flood', 0)}."]
     for f in res["phases"].values():
         for line in f["reflex_lines"]:
             lines.append(f"- reflex: `{line}`")
     lines += ["", "Robot time / wall time below 1 is paced mode at work: a cycle the host ran late delays the "
               "robot instead of being a lost packet (`realtime:=strict` would count it as one).", "",
               "Rerun: `make hogs` or `./env.sh python -m franka_robot_controller_pi.evaluation.hogs "
-              "--out docs/HOGS.md` (options: `--hogs`, `--idle-minutes`, `--moving-minutes`, `--goal-period`)."]
+              "--out docs/HOGS.md` (options: `--hogs`, `--flood`, `--idle-minutes`, `--moving-minutes`, "
+              "`--goal-period`, `--launch-arg`)."]
     return "\n".join(lines) + "\n"
 
 
@@ -203,6 +211,8 @@ def main(argv=None) -> int:
     ap.add_argument("--idle-minutes", type=float, default=10.0)
     ap.add_argument("--moving-minutes", type=float, default=10.0)
     ap.add_argument("--goal-period", type=float, default=6.0, help="seconds between two goals")
+    ap.add_argument("--flood", type=int, default=0,
+                    help="publishers flooding the teleop topic with invalid goals at 1 kHz each, besides the hogs")
     ap.add_argument("--launch-arg", action="append", default=[], metavar="NAME:=VALUE",
                     help="an argument for the launch file (repeatable), e.g. realtime:=strict; default: none")
     ap.add_argument("--hog", type=float, metavar="SECONDS", help=argparse.SUPPRESS)
@@ -212,8 +222,8 @@ def main(argv=None) -> int:
     for name in ("idle_minutes", "moving_minutes", "goal_period"):
         if not getattr(args, name) > 0:
             ap.error(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)!r}")
-    if args.hogs < 0:
-        ap.error(f"--hogs must be >= 0, got {args.hogs}")
+    if args.hogs < 0 or args.flood < 0:
+        ap.error(f"--hogs and --flood must be >= 0, got {args.hogs} and {args.flood}")
     for a in args.launch_arg:
         if ":=" not in a or not a.split(":=", 1)[0]:
             ap.error(f"--launch-arg must be NAME:=VALUE, got {a!r}")
