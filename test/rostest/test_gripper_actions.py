@@ -2,6 +2,7 @@
 """rostest: franka_gripper's actions and joint states on the simulated Franka Hand."""
 
 import subprocess
+import time
 import unittest
 
 import actionlib
@@ -99,7 +100,12 @@ class GripperActionsTest(unittest.TestCase):
         sub = rospy.Subscriber(f"{NS}/joint_states", JointState, on_js, queue_size=200)
         try:
             res = self.move(0.0, 0.1)
-            self.width()  # the samples up to now are in
+            self.width()
+            # this subscription has its own connection and thread: under load its last messages can
+            # arrive after self.width()'s, so wait for the closed hand in it too
+            deadline = time.monotonic() + 10.0
+            while not any(w < 1e-4 for _, w in list(samples)) and time.monotonic() < deadline:
+                time.sleep(0.02)
         finally:
             sub.unregister()
         self.assertTrue(res.success)
@@ -113,7 +119,8 @@ class GripperActionsTest(unittest.TestCase):
         slope, intercept = np.polyfit(t, w, 1)
         self.assertAlmostEqual(-slope, 0.1, delta=0.005, msg=f"width rate {slope:.4f} m/s")
         start = (0.08 - intercept) / slope
-        end = next(tt for tt, ww in samples if tt > start and ww < 1e-4)
+        end = next((tt for tt, ww in samples if tt > start and ww < 1e-4), None)
+        self.assertIsNotNone(end, f"no width below 0.1 mm after the start; last samples {samples[-5:]}")
         self.assertAlmostEqual(end - start, 0.08 / 0.1, delta=0.05 * 0.8,
                                msg=f"0.08 m at 0.1 m/s took {end - start:.3f} s")
 
