@@ -628,6 +628,19 @@ def machine() -> str:
     return f"{platform.node()}: {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
 
 
+def report_header(title: str, make_target: str, module: str, load: str) -> list:
+    """The first lines of a measurement report: title, who wrote it when at which commit, the
+    machine and its load average when the run started."""
+    return [
+        f"# {title}",
+        "",
+        f"Written by `make {make_target}` (`python -m franka_robot_controller_pi.evaluation.{module}`) on "
+        f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, commit `{commit()}`.",
+        f"Machine: {machine()}; load average when it started: {load}.",
+        "",
+    ]
+
+
 def commit() -> str:
     try:
         rev = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], capture_output=True, text=True,

@@ -19,7 +19,6 @@ report lists the controllers that ran during each phase.  Written to ``--out``
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
 import math
 import os
@@ -337,15 +336,10 @@ def _table(res: dict) -> list:
 
 
 def report(results: dict, args, load: str) -> str:
-    from .bench import commit, machine
+    from .bench import report_header
 
     lines = [
-        "# Flood benchmark",
-        "",
-        f"Written by `make bench` (`python -m franka_robot_controller_pi.evaluation.flood`) on "
-        f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, commit `{commit()}`.",
-        f"Machine: {machine()}; load average when it started: {load}.",
-        "",
+        *report_header("Flood benchmark", "bench", "flood", load),
         f"`franka_control` in real time, the trapezoid controller moving panda_joint1 at {SPEED} rad/s; "
         f"{args.publishers} publisher processes each sending sensor_msgs/JointState at {args.rate:g} Hz on "
         f"`{TOPIC}` for {args.seconds:g} s (invalid: a NaN goal, all rejected; valid: the motion's own goal, "

@@ -16,7 +16,6 @@ reached their pose.  Written to ``--out`` (docs/HOGS.md).  A measurement, not a 
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import subprocess
 import sys
@@ -161,15 +160,10 @@ def measure(args) -> dict:
 
 
 def report(res: dict, args, load: str) -> str:
-    from .bench import commit, machine
+    from .bench import report_header
 
     lines = [
-        "# The default launch beside CPU hogs",
-        "",
-        f"Written by `make hogs` (`python -m franka_robot_controller_pi.evaluation.hogs`) on "
-        f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, commit `{commit()}`.",
-        f"Machine: {machine()}; load average when it started: {load}.",
-        "",
+        *report_header("The default launch beside CPU hogs", "hogs", "hogs", load),
         "The paper's command, `roslaunch franka_robot_controller_pi joint_position_controller.launch` "
         + (f"with `{' '.join(args.launch_arg)}`, otherwise its defaults" if args.launch_arg else "with its defaults")
         + " (real time, `realtime:=paced`, `realtime_config:=auto`), with "
