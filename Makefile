@@ -23,6 +23,7 @@ help:
 	@echo "make cluster-deps install dask.distributed for probe_material --scheduler ADDRESS"
 	@echo "make mutation     mutation testing of the core modules into docs/MUTATION.md (slow; not in make test)"
 	@echo "                  one or some modules: make mutation MODULE=fci  (MODULE=\"fci motion\"; MUTATION_JOBS=2)"
+	@echo "                  go on with a stopped run: make mutation MODULE=motion MUTATION_ARGS=--resume"
 	@echo "make clean        remove the venv and the workspace"
 
 setup: build
@@ -95,6 +96,7 @@ test-cluster: build cluster-deps
 # .ws/mutation-tools (on PYTHONPATH for this target only), not into the venv that `make test` uses.
 MODULE ?=
 MUTATION_JOBS ?= 2
+MUTATION_ARGS ?=
 MUTATION_TOOLS := $(WS)/mutation-tools
 
 mutation-tools: $(MUTATION_TOOLS)/.stamp
@@ -105,7 +107,7 @@ $(MUTATION_TOOLS)/.stamp: requirements-dev.txt $(VENV)/.pip-stamp
 
 mutation: build mutation-tools
 	PYTHONPATH=$(MUTATION_TOOLS)$${PYTHONPATH:+:$$PYTHONPATH} \
-	  ./env.sh nice -n 15 $(PY) tools/mutation.py --jobs $(MUTATION_JOBS) $(MODULE)
+	  ./env.sh nice -n 15 $(PY) tools/mutation.py --jobs $(MUTATION_JOBS) $(MUTATION_ARGS) $(MODULE)
 
 clean:
 	rm -rf $(VENV) $(WS)

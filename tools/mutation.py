@@ -37,7 +37,8 @@ SCRATCH = os.environ.get("MUTATION_SCRATCH") or os.path.join(ROOT, ".ws", "mutat
 RESULTS = os.path.join(ROOT, "docs", "mutation-results.json")
 REPORT = os.path.join(ROOT, "docs", "MUTATION.md")
 #: Top-level entries the tests read besides src/ and test/unit (config files, plugin XML, messages).
-DATA = ("config", "launch", "msg", "srv", "action", "package.xml", "franka_robot_controllers_plugin.xml")
+DATA = ("config", "launch", "msg", "srv", "action", "standard_packages", "package.xml",
+        "franka_robot_controllers_plugin.xml")
 #: Log calls are never mutated (their text is not behaviour the core is measured on): every line of a
 #: call ``<LOGGERS>.<method>(...)`` gets mutmut's "no mutate" pragma in the scratch copy.
 LOGGERS = ("log", "logger", "LOGGER", "rospy")
@@ -98,9 +99,13 @@ _SHEPPERD = ("precision only: every branch of Shepperd's method is exact in real
              "keeps s away from 0; a mutated choice moves the result by a few ulp (measured for three of them: "
              "worst round-trip error over 20000 rotations 4.5e-15, against 1.3e-15 unmutated)")
 _NONE_IS_FALSE = "assigning None into a bool array stores False"
-_RUCKIG_RAISES = ("unreachable with ruckig 0.19: its Python binding raises an exception for every error result "
-                  "instead of returning it, so step() never takes its error branch (the exception aborts the "
-                  "controller, and the hardware holds the arm)")
+_REDONE_BY_RESET = "__init__ ends with reset(), which sets done = True and error = None again"
+_STOP_BOUNDARY = ("precision only: differs only when v0^2/2a equals |r| * (1 + 1e-9) to the last bit; measured over "
+                  "1452 goals within 3e-9 of the stopping distance (a 0.5 .. 2, v 0.3 .. 0.8), 6 differ, by at "
+                  "most 4.8e-10 rad and never in the arrival step")
+_SAME_SIGN = ("v0 != 0 here (the caller plans a joint at rest otherwise), so r / v0 and r * v0 have the same sign "
+              "and r * v0 == 0 means r == 0, where v0^2/2a > 0 = |r| takes the same branch; only where r * v0 or "
+              "v0^2 underflows (|r|, |v0| < 1e-160) do they differ, and there both branches return the 1e-12 floor")
 EQUIVALENT: dict = {
     "fci": [
         ("check_joint_command", "dtype=float", "dtype=None", _FLOAT_ARGS),
@@ -142,9 +147,18 @@ EQUIVALENT: dict = {
          "error is not finite is masked by ok & ... anyway"),
         ("ConstantVelocityStepper.arrived", "dtype=float", "dtype=None", _FLOAT_ARGS),
         ("ConstantVelocityStepper.arrived", "dtype=float", ", ))", _FLOAT_ARGS),
-        ("JerkLimitedGenerator._brake", "", "", _RUCKIG_RAISES),
-        ("JerkLimitedGenerator.step", "self.error = str(res)", "", _RUCKIG_RAISES),
-        ("JerkLimitedGenerator.step", "self._brake()", "", _RUCKIG_RAISES),
+        ("JerkLimitedGenerator._brake", "res = None", 'res = ""', "'' is neither Working nor Finished, like None"),
+        ("JerkLimitedGenerator.end_position", "np.array(pos, dtype=float)", "np.array(pos, dtype=None)",
+         "Ruckig gives the positions as a list of Python floats: np.array makes a float64 array of it anyway"),
+        ("JerkLimitedGenerator.end_position", "np.array(pos, dtype=float)", "np.array(pos, )",
+         "Ruckig gives the positions as a list of Python floats: np.array makes a float64 array of it anyway"),
+        ("JerkLimitedGenerator.__init__", "self.done = True", "self.done = ", _REDONE_BY_RESET),
+        ("JerkLimitedGenerator.__init__", "self.error: Optional[str] = None", '= ""', _REDONE_BY_RESET),
+        ("VelocityRamp.reset", "self._announced[:] = False", "self._announced[:] = None", _NONE_IS_FALSE),
+        ("_cruise_for_duration", "if r * v0 <= 0.0 or", "if r / v0 <= 0.0 or", _SAME_SIGN),
+        ("_cruise_for_duration", "if r * v0 <= 0.0 or", "if r * v0 < 0.0 or", _SAME_SIGN),
+        ("_cruise_for_duration", "v0 * v0 / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)",
+         "v0 * v0 / (2.0 * amax) >= abs(r) * (1.0 + _STOP_SLACK)", _STOP_BOUNDARY),
     ],
     "kinematics": [
         ("matrix_to_quaternion", "if tr > 0.0:", "", _SHEPPERD),
@@ -237,7 +251,7 @@ def prepare(name: str, mod: Module) -> str:
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     shutil.copytree(os.path.join(ROOT, "src"), os.path.join(work, "src"), ignore=ignore)
     devel = _devel_package()
-    for sub in ("msg", "srv"):
+    for sub in ("msg", "srv", "cfg"):
         if os.path.isdir(os.path.join(devel, sub)):
             shutil.copytree(os.path.join(devel, sub), os.path.join(work, "src", PKG, sub), ignore=ignore)
     shutil.copytree(os.path.join(ROOT, "test", "unit"), os.path.join(work, "test", "unit"), ignore=ignore)
@@ -409,12 +423,45 @@ def recheck(name: str, mod: Module) -> None:
         fh.write(_git("rev-parse", "--short", "HEAD").stdout.strip() + "\n")
 
 
-def run_module(name: str, mod: Module, jobs: int, collect_only: bool = False) -> dict:
-    work = os.path.join(SCRATCH, name) if collect_only else prepare(name, mod)
-    print(f"== mutation: {name} ({mod.path}) against {', '.join(mod.tests)}", flush=True)
+def _segments(work: str) -> list:
+    """[start, end] wall-clock times (epoch s) of the run's pieces: a stopped run resumed is several."""
+    path = os.path.join(work, "segments.json")
+    if not os.path.exists(path):
+        return []
+    with open(path, encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+def _last_verdict(work: str, mod: Module) -> float:
+    """When mutmut last wrote a verdict (it saves the meta file after every mutant)."""
+    meta = os.path.join(work, "mutants", "src", PKG, mod.path + ".meta")
+    return os.path.getmtime(meta) if os.path.exists(meta) else time.time()
+
+
+def _elapsed(work: str, mod: Module) -> float:
+    """Wall-clock seconds the run has been running, its pieces summed (a piece still going, or
+    stopped, ends at its last verdict)."""
+    total = 0.0
+    for start, end in _segments(work):
+        total += (end if end is not None else _last_verdict(work, mod)) - start
+    if not _segments(work):  # a run from before segments.json: from its setup to its last verdict
+        total = _last_verdict(work, mod) - os.path.getmtime(os.path.join(work, "pyproject.toml"))
+    return total
+
+
+def run_module(name: str, mod: Module, jobs: int, collect_only: bool = False, resume: bool = False) -> dict:
+    resuming = resume and os.path.exists(os.path.join(SCRATCH, name, "mutants"))
+    work = os.path.join(SCRATCH, name) if collect_only or resuming else prepare(name, mod)
+    print(f"== mutation: {name} ({mod.path}) against {', '.join(mod.tests)}"
+          + (" (resumed: mutants with a verdict are not run again)" if resuming else ""), flush=True)
     timing = os.path.join(work, "seconds.txt")
     if not collect_only:
-        t0 = time.monotonic()
+        segments = _segments(work)
+        if segments and segments[-1][1] is None:  # the piece before was stopped
+            segments[-1][1] = _last_verdict(work, mod)
+        segments.append([time.time(), None])
+        with open(os.path.join(work, "segments.json"), "w", encoding="utf-8") as fh:
+            json.dump(segments, fh)
         globs = []
         if mod.functions:
             mod_name = f"{PKG}." + mod.path[:-3].replace("/", ".")
@@ -429,11 +476,14 @@ def run_module(name: str, mod: Module, jobs: int, collect_only: bool = False) ->
         proc = mutmut(work, "run", "--max-children", str(jobs), *globs)
         if proc.returncode != 0:
             raise SystemExit(f"mutation: mutmut run failed for {name} (exit {proc.returncode})")
+        segments[-1][1] = time.time()
+        with open(os.path.join(work, "segments.json"), "w", encoding="utf-8") as fh:
+            json.dump(segments, fh)
         with open(timing, "w", encoding="utf-8") as fh:
-            fh.write(f"{time.monotonic() - t0:.1f}\n")
+            fh.write(f"{_elapsed(work, mod):.1f}\n")
     partial = not os.path.exists(timing)  # collected from a run that was stopped (or is still going)
     if partial:
-        seconds = time.time() - os.path.getmtime(os.path.join(work, "pyproject.toml"))
+        seconds = _elapsed(work, mod)
     else:
         with open(timing, encoding="utf-8") as fh:
             seconds = float(fh.read())
@@ -597,6 +647,8 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2, help="mutants tested in parallel (default 2)")
     ap.add_argument("--report", action="store_true", help="only rewrite docs/MUTATION.md from the JSON")
     ap.add_argument("--collect", action="store_true", help="do not run: read the results of the last run of a module")
+    ap.add_argument("--resume", action="store_true", help="go on with a stopped run of a module (its scratch copy, "
+                    "as it was: mutants with a verdict are not run again); a fresh run if there is none")
     ap.add_argument("--recheck", action="store_true", help="run the last run's survivors again against the current "
                     "tests, then collect")
     args = ap.parse_args(argv)
@@ -608,7 +660,7 @@ def main(argv=None) -> int:
         for name in args.modules or list(MODULES):
             if args.recheck:
                 recheck(name, MODULES[name])
-            res = run_module(name, MODULES[name], args.jobs, args.collect or args.recheck)
+            res = run_module(name, MODULES[name], args.jobs, args.collect or args.recheck, args.resume)
             results = _load_results()  # another run may have finished a module meanwhile
             results[name] = res
             with open(RESULTS, "w", encoding="utf-8") as fh:
