@@ -1049,3 +1049,173 @@ def test_idle_joints_have_zero_duration_and_a_reset_ramp_is_not_limited():
     assert ramp.limited[0]
     ramp.reset()
     assert not ramp.limited.any()
+
+
+# -- issue 18, the full mutation run of motion.py ------------------------------------------------
+
+
+def test_jerk_limited_state_flags_through_a_motion():
+    """done is a bool (True at rest, False while moving), error None unless Ruckig failed; the
+    last sample is at rest (velocity and acceleration exactly 0); a goal exactly on a limit is
+    accepted and reached; end_position is where the trajectory ends, duration 0 at rest."""
+    limits = fci_safe_limits(FCI_LIMITS)
+    gen = JerkLimitedGenerator(limits)
+    q0 = np.deg2rad([0, -45, 0, -100, 0, 90, 45])
+    gen.reset(q0)
+    assert gen.done is True and gen.error is None and gen.duration == 0.0
+    assert np.array_equal(gen.end_position(), q0)
+    goal = q0.copy()
+    goal[0], goal[1] = QMAX[0], QMIN[1]  # exactly on the limits
+    gen.set_goal(goal[:2], None, [0, 1])
+    assert gen.done is False and gen.error is None
+    for _ in range(50):
+        q, v, a = gen.step()
+    assert np.abs(v).max() > 0.0 and np.abs(a).max() > 0.0
+    assert gen.duration > 0.05 and np.allclose(gen.end_position(), goal, atol=1e-9)
+    assert isinstance(gen.end_position(), np.ndarray) and gen.end_position().dtype == float
+    while not gen.done:
+        q, v, a = gen.step()
+    assert gen.done is True and gen.error is None
+    assert np.array_equal(q, goal) and not v.any() and not a.any()
+    assert np.array_equal(gen.end_position(), goal) and gen.duration == 0.0
+    # a reset during a motion is at rest at once: no trajectory left over
+    gen.set_goal([q0[0]], None, [0])
+    for _ in range(50):
+        gen.step()
+    gen.reset(q0)
+    assert gen.done is True and gen.error is None and gen.duration == 0.0
+    assert np.array_equal(gen.end_position(), q0)
+    q, v, a = gen.step()
+    assert np.array_equal(q, q0) and not v.any() and not a.any()
+
+
+class _UnknownResultCode:
+    """Ruckig whose position updates end in a result code the binding cannot name (it raises
+    ValueError then, e.g. for -101); velocity updates (the brake) work, unless ``brake_fails``."""
+
+    def __init__(self, otg, brake_fails=False):
+        self.otg, self.brake_fails, self.calls = otg, brake_fails, 0
+
+    def update(self, inp, out):
+        from ruckig import ControlInterface
+
+        self.calls += 1
+        if inp.control_interface == ControlInterface.Position or self.brake_fails:
+            raise ValueError("-101 is not a valid Result")
+        return self.otg.update(inp, out)
+
+
+def _moving_generator(steps=150):
+    limits = fci_safe_limits(FCI_LIMITS)
+    gen = JerkLimitedGenerator(limits)
+    q0 = np.deg2rad([0, -45, 0, -100, 0, 90, 45])
+    gen.reset(q0)
+    goal = q0.copy()
+    goal[0] += 1.0
+    goal[2] -= 0.8
+    gen.set_goal(goal)
+    qs = [gen.step()[0] for _ in range(steps)]
+    return gen, limits, q0, goal, qs
+
+
+def test_jerk_limited_unknown_ruckig_result_brakes_to_rest_within_the_limits():
+    """A result code the binding cannot name: the error is kept with its text, and the generator
+    brakes to rest jerk-limited from where it is (no jump), then holds there: done, goal = the
+    stop, velocity and acceleration 0; a later goal moves from there again, other joints stay."""
+    gen, limits, q0, goal, qs = _moving_generator()
+    v_before = gen.v.copy()
+    assert abs(v_before[0]) > 0.1
+    real = gen._otg
+    gen._otg = _UnknownResultCode(real)
+    for _ in range(5000):
+        q, v, a = gen.step()
+        qs.append(q)
+        if gen.done:
+            break
+    assert gen.done is True
+    assert gen.error is not None and gen.error.startswith("Ruckig error: ") and "-101" in gen.error
+    check_fd_limits(np.array(qs), q0, limits)  # braked within velocity, acceleration and jerk limits
+    stop = qs[-1]
+    assert q0[0] < stop[0] < goal[0] and goal[2] < stop[2] < q0[2]  # stopped on the way, not at the goal
+    assert stop[0] > qs[150][0] + 1e-3  # it kept moving while braking
+    assert np.array_equal(gen.goal, stop)
+    assert np.allclose(gen.v, 0.0, atol=1e-12) and np.allclose(gen.acc, 0.0, atol=1e-9)
+    for _ in range(3):  # holds where it stopped
+        q, v, a = gen.step()
+        assert np.array_equal(q, stop)
+    assert np.array_equal(gen.end_position(), stop) and gen.duration == 0.0
+    gen._otg = real
+    gen.set_goal([stop[0] - 0.1], None, [0])  # position control again, from the stop
+    assert gen.error is None
+    after = run_generator(gen)
+    check_fd_limits(after, stop, limits)
+    assert after[-1][0] == stop[0] - 0.1 and np.array_equal(np.delete(after[-1], 0), np.delete(stop, 0))
+
+
+def test_jerk_limited_unknown_ruckig_result_and_failing_brake_hold_the_command():
+    gen, _limits, _q0, _goal, qs = _moving_generator()
+    gen._otg = _UnknownResultCode(gen._otg, brake_fails=True)
+    for _ in range(3):
+        q, _v, _a = gen.step()
+        assert np.array_equal(q, qs[-1]) and np.all(np.isfinite(q))
+    assert gen.error.startswith("Ruckig error: ") and gen.done is False
+
+
+def test_velocity_ramp_reset_announces_the_next_limit_braking_again():
+    ramp = VelocityRamp(ACC)
+    q = np.deg2rad([0, 0, 0, -90, 0, 90, 0])
+    q[0] = QMAX[0] - 0.031
+    for expected in (1, 2):
+        ramp.set_command([1.0], [1.0], [0])
+        for _ in range(50):
+            ramp.step(q, DT)
+        assert ramp.brake_notices == expected and ramp.last_brake == (0, 1)
+        ramp.reset()
+
+
+@pytest.mark.parametrize("a", [0.5, 2.0])
+def test_synchronized_goal_change_too_close_to_stop_brakes_comes_back_and_arrives_with_the_slowest(a):
+    """Cruising at v toward a new goal nearer than its stopping distance v^2/2a (0.8 of it; a != 1
+    so v^2/2a is not v^2*a/2): the joint brakes past the goal at a, comes back slowly enough to
+    arrive with the slowest joint of the new goal, and never passes v."""
+    v = 0.5
+    acc = np.full(7, a)
+    p = TrapezoidProfile(acc, synchronize=True)
+    p.reset(np.zeros(7))
+    p.set_goal([3.0], [v], [0])
+    for _ in range(int((v / a + 0.5) / DT)):
+        p.step(DT)
+    assert p.v[0] == pytest.approx(v)
+    stop = v * v / (2 * a)
+    q_change = p.q[0]
+    far = rest_to_rest_duration(3.0, v, a)
+    p.set_goal([q_change + 0.8 * stop, 3.0], [v, v], [0, 2])
+    durations = p.durations()
+    assert durations[2] == pytest.approx(far, rel=1e-9)
+    assert durations[0] == pytest.approx(far, rel=1e-6)
+    qs, vs = run_profile(p)
+    assert qs[:, 0].max() == pytest.approx(q_change + stop, abs=1e-9)  # braked at a, past the goal
+    last = finish_steps(qs, p.goal)
+    assert abs(int(last[0]) - int(last[2])) <= 1
+    assert np.all(np.abs(vs[:, 0]) <= v * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("a, ahead", [(0.5, 1.6), (2.0, 1.6), (0.5, 1 + 5e-10), (0.8, 1 + 5e-10)])
+def test_synchronized_goal_change_ahead_slows_down_to_arrive_with_the_slowest(a, ahead):
+    """The other side of v^2/2a, with a != 1: a goal 1.6 stopping distances ahead, or just beyond
+    the stopping distance (by 5e-10 of it, inside the rounding slack), is reached without a stop,
+    at a lower cruise speed, together with the slowest joint."""
+    v = 0.5
+    p = TrapezoidProfile(np.full(7, a), synchronize=True)
+    p.reset(np.zeros(7))
+    p.set_goal([3.0], [v], [0])
+    for _ in range(int((v / a + 0.5) / DT)):
+        p.step(DT)
+    stop = v * v / (2 * a)
+    far = rest_to_rest_duration(3.0, v, a)
+    p.set_goal([p.q[0] + ahead * stop, 3.0], [v, v], [0, 2])
+    assert p.durations()[0] == pytest.approx(far, rel=1e-6)
+    qs, vs = run_profile(p)
+    assert np.all(vs[:-1, 0] > 0.0)  # no stop on the way
+    last = finish_steps(qs, p.goal)
+    assert abs(int(last[0]) - int(last[2])) <= 1
