@@ -180,6 +180,16 @@ EQUIVALENT: dict = {
         ("PandaKinematics.__init__", "A[i, 3, 3] = 1.0", "A[i, 3, 3] = ", "only A[:, :3, :] is read (the chain "
          "uses the 3x4 part): the last row is never used"),
     ],
+    "franka_sim_hw": [
+        ("FrankaSimHW._limit_torque_rate", "dtype=float", "dtype=None", "its one caller passes the effort command "
+         "buffer, a float array: np.array copies it as floats either way"),
+        ("FrankaSimHW._limit_torque_rate", "dtype=float", ", )", "its one caller passes the effort command "
+         "buffer, a float array: np.array copies it as floats either way"),
+        ("FrankaSimHW.clear_errors", "self._collisions = []", "self._collisions = None", "_collisions is only "
+         "tested for truth (write), and read() gives it a new list"),
+        ("FrankaSimHW.hold_position", "self._update_mode(restart=False)", "restart=None", "restart is only "
+         "tested for truth"),
+    ],
     "joint_command": [
         ("CommandTable.__init__", "dtype=np.int64", "np.zeros(n, ", "the snapshot's joint_seq is made int64 by "
          "_ro_int whatever this array's dtype, and a float count compares the same"),
@@ -394,11 +404,11 @@ def _jobs(work: str, default: int) -> int:
 
 
 def recheck(name: str, mod: Module) -> None:
-    """Run the surviving mutants of the last run of ``name`` again, against the tests as they are now
-    (tests are only ever added, so what was killed stays killed); the results are merged."""
+    """Run the surviving mutants of the last run of ``name`` (and those no test reached) again, against the
+    tests as they are now (tests are only ever added, so what was killed stays killed); the results are merged."""
     work = os.path.join(SCRATCH, name)
     statuses = load_statuses(work, mod)
-    keys = [k for k, s in statuses.items() if s == "survived" and selected(mod, function_key(k))]
+    keys = [k for k, s in statuses.items() if s in ("survived", "no tests") and selected(mod, function_key(k))]
     print(f"== mutation: {name}: rechecking {len(keys)} survivors against the current tests", flush=True)
     if not keys:
         return

@@ -10,6 +10,7 @@ import pytest
 
 from franka_robot_controller_pi.hardware import fci
 from franka_robot_controller_pi.hardware.franka_sim_hw import (
+    MOVING_VELOCITY,
     FrankaSimHW,
     SimConfig,
     StoppingViolation,
@@ -26,7 +27,7 @@ from franka_robot_controller_pi.hardware.hardware_interface import (
     ControllerInfo,
     InterfaceResources,
 )
-from franka_robot_controller_pi.panda.errors import RobotMode
+from franka_robot_controller_pi.panda.errors import Errors, RobotMode
 from franka_robot_controller_pi.panda.limits import FCI_LIMITS, JOINT_NAMES, START_POSE
 
 DT = 1e-3
@@ -842,3 +843,114 @@ def test_a_low_inertia_mode_is_damped_not_excited(make_hw):
         peak.append(np.max(np.abs(hw.robot_state.dq)))
     assert not hw.has_errors(), hw.last_violations
     assert max(peak[-100:]) < 1e-3 < max(peak[:10])
+
+
+# -- issue 18, the mutation run of the safety paths ---------------------------------------------------
+
+
+def test_recovery_state_is_consistent_at_once_and_an_idle_arm_ignores_stale_commands(make_hw):
+    """Right after clear_errors (before the next read) the state says so: not in reflex, no
+    current errors, no violations, IDLE; with no controller the arm is held, whatever a stopped
+    controller's handles still say."""
+    hw = make_hw()
+    drv = Driver(hw)
+    hw.on_reflex = lambda violations: hw.do_switch([], [drv.info])
+    base = drv.start()
+    bad = base.copy()
+    bad[0] = np.nan
+    assert drv.cycle(bad) and hw.in_reflex is True and hw.last_violations
+    hw.clear_errors()
+    assert hw.in_reflex is False and hw.current_errors == Errors() and hw.last_violations == []
+    rs = hw.get_robot_state()
+    assert rs.robot_mode == RobotMode.IDLE and rs.current_errors == Errors()
+    hw.read(0, DT)
+    held = hw.robot_state.q.copy()
+    vel = [hw.get(VELOCITY_JOINT_INTERFACE).get_handle(n) for n in JOINT_NAMES]
+    for _ in range(300):  # the stopped controllers' leftovers: a position offset, a velocity
+        for h in vel:
+            h.set_command(0.5)
+        assert drv.cycle(held + 0.2) == []
+    hw.read(0, DT)
+    assert np.max(np.abs(hw.robot_state.q - held)) < 1e-4 and not hw.is_moving()
+
+
+def test_recovery_with_the_controller_still_running_follows_its_commands_again(make_hw):
+    hw = make_hw()
+    drv = Driver(hw)
+    base = drv.start()
+    bad = base.copy()
+    bad[1] = np.inf
+    assert drv.cycle(bad)  # no on_reflex: the controller stays loaded and running
+    assert hw.active_mode == "position" and hw.robot_mode == RobotMode.REFLEX
+    hw.clear_errors()
+    assert hw.get_robot_state().robot_mode == RobotMode.MOVE
+    hw.read(0, DT)
+    start = hw.robot_state.q.copy()
+    s, T = trapezoid(0.1, 0.5, 5.0)
+    for k in range(int(T / DT) + 200):
+        cmd = start.copy()
+        cmd[0] += s(k * DT)
+        assert drv.cycle(cmd) == []
+    hw.read(0, DT)
+    assert hw.robot_state.q[0] == pytest.approx(start[0] + 0.1, abs=1e-3)
+
+
+def test_a_joint_at_exactly_the_moving_threshold_is_at_rest(make_hw):
+    hw = make_hw()
+    for sign in (1.0, -1.0):
+        dq = np.zeros(7)
+        dq[5] = sign * MOVING_VELOCITY
+        hw.sim.set_state(START_POSE, dq)
+        hw.read(0, DT)
+        assert abs(hw.robot_state.dq[5]) == MOVING_VELOCITY
+        assert not hw.is_moving() and hw.prepare_switch([info("new", POSITION_JOINT_INTERFACE)], []) is None
+        hw.sim.set_state(START_POSE, dq * 1.01)
+        hw.read(0, DT)
+        assert hw.is_moving()
+    hw.sim.set_state(START_POSE)
+    hw.read(0, DT)
+    hw._dq_d[2] = -MOVING_VELOCITY  # the desired state exactly at the threshold (white box)
+    assert not hw.is_moving()
+    hw._dq_d[2] = -MOVING_VELOCITY * 1.01
+    assert hw.is_moving()
+
+
+def test_aborting_one_controller_keeps_the_others_and_their_motion(make_hw):
+    """hold_position forgets only the aborted controller's claims: a position controller with
+    an effort controller beside it goes on in position mode alone; aborting a controller that
+    only reads changes nothing, not even the desired state of a motion going on."""
+    hw = make_hw()
+    pos = Driver(hw, name="pos")
+    eff = Driver(hw, EFFORT_JOINT_INTERFACE, name="eff")
+    reader = info("reader", JOINT_STATE_INTERFACE)
+    hw.read(0, DT)
+    hw.do_switch([pos.info, eff.info, reader], [])
+    assert hw.active_mode == "position" and hw.effort_combined
+    hw.hold_position(eff.info.claimed_resources)
+    assert hw.active_mode == "position" and not hw.effort_combined
+    hw.read(0, DT)
+    base = hw.robot_state.q.copy()
+    s, _ = trapezoid(1.0, 0.5, 5.0)
+    for k in range(300):
+        cmd = base.copy()
+        cmd[0] -= s(k * DT)
+        assert pos.cycle(cmd) == []
+    hw.read(0, DT)
+    dq_d = hw.robot_state.dq_d[0]
+    assert dq_d == pytest.approx(-0.5, abs=0.01)
+    hw.hold_position(reader.claimed_resources)
+    assert hw.active_mode == "position"
+    for k in range(300, 310):  # the motion goes on as if nothing happened
+        cmd = base.copy()
+        cmd[0] -= s(k * DT)
+        assert pos.cycle(cmd) == []
+        assert hw.robot_state.dq_d[0] == pytest.approx(-0.5, abs=0.01)
+
+
+def test_a_reflex_of_several_errors_names_each_in_the_refusal(make_hw):
+    hw = make_hw(rate_limiting=False, cutoff_frequency=1000.0)
+    reflexes, _ = _drive_joint4_to(hw, -3.2, cycles=5)
+    assert len(reflexes) == 1
+    why = hw.prepare_switch([info("new", POSITION_JOINT_INTERFACE)], [])
+    flags = sorted({v.flag for v in reflexes[0][1]})
+    assert len(flags) >= 2 and f"the robot is in reflex ({', '.join(flags)}); run error recovery" in why
