@@ -954,3 +954,89 @@ def test_a_reflex_of_several_errors_names_each_in_the_refusal(make_hw):
     why = hw.prepare_switch([info("new", POSITION_JOINT_INTERFACE)], [])
     flags = sorted({v.flag for v in reflexes[0][1]})
     assert len(flags) >= 2 and f"the robot is in reflex ({', '.join(flags)}); run error recovery" in why
+
+
+def test_effort_step_down_with_rate_limiting_is_ramped_too(make_hw):
+    hw = make_hw()
+    drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+    drv.start()
+    tau = np.zeros(7)
+    tau[0] = -2.0
+    assert drv.cycle(tau) == []
+    hw.read(0, DT)
+    assert hw.robot_state.tau_J_d[0] == pytest.approx(-1.0 + 1e-6, abs=1e-9)  # -999.999 Nm/s * 1 ms
+
+
+def test_the_reflex_state_is_complete_when_on_reflex_is_called_and_reflexes_are_counted(make_hw):
+    """on_reflex sees the reflex in the robot state already (REFLEX, the errors, the last motion
+    errors, the violations); every reflex counts."""
+    hw = make_hw()
+    drv = Driver(hw)
+    seen = []
+
+    def on_reflex(violations):
+        rs = hw.get_robot_state()
+        seen.append((rs.robot_mode, rs.current_errors, rs.last_motion_errors, list(hw.last_violations)))
+
+    hw.on_reflex = on_reflex
+    base = drv.start()
+    for n in (1, 2):
+        bad = base.copy()
+        bad[2] = np.nan
+        out = drv.cycle(bad)
+        assert out and hw.reflex_count == n
+        mode, current, last, violations = seen[-1]
+        assert mode == RobotMode.REFLEX and violations == out
+        assert fci.FLAG_NON_FINITE in current and fci.FLAG_NON_FINITE in last
+        hw.clear_errors()
+        drv.start()
+
+
+def test_a_reflex_in_motion_brakes_from_the_desired_state_it_tracked(make_hw):
+    """The hold after a reflex mid-motion continues the desired trajectory (braking at most at
+    ddq_max), it does not restart from the measured state (which lags it: without the mass
+    feedforward it lags by far more than rounding)."""
+    hw = make_hw(mass_feedforward=False)
+    drv = Driver(hw)
+    base = drv.start()
+    s, _ = trapezoid(1.0, 1.5, 10.0)
+    for k in range(200):
+        cmd = base.copy()
+        cmd[0] += s(k * DT)
+        assert drv.cycle(cmd) == []
+    hw.read(0, DT)
+    q_d, dq_d = hw.robot_state.q_d.copy(), hw.robot_state.dq_d.copy()
+    lag = np.abs(hw.robot_state.q - q_d).max()
+    assert dq_d[0] > 1.0 and lag > 1e-4  # moving, the measured state behind the desired one
+    bad = q_d.copy()
+    bad[0] = np.nan
+    assert drv.finish_cycle(bad)
+    hw.read(0, DT)
+    after_q, after_dq = hw.robot_state.q_d, hw.robot_state.dq_d
+    step = np.array(FCI_LIMITS.ddq_max) * DT
+    assert np.all(np.abs(after_dq - dq_d) <= step * (1 + 1e-9))
+    assert 0.0 < after_dq[0] < dq_d[0]
+    np.testing.assert_allclose(after_q, q_d + after_dq * DT, rtol=0, atol=1e-12)
+
+
+def test_a_reflex_in_effort_mode_brakes_from_the_measured_state(make_hw):
+    """Torque control has no desired motion: the hold after its reflex starts from the state
+    measured in that cycle (not from the previous cycle's)."""
+    hw = make_hw()
+    drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+    drv.start()
+    tau = np.zeros(7)
+    tau[0] = 2.0
+    for _ in range(60):
+        assert drv.cycle(tau) == []
+    hw.read(0, DT)
+    q, dq = hw.robot_state.q.copy(), hw.robot_state.dq.copy()
+    assert dq[0] > 0.1
+    bad = tau.copy()
+    bad[0] = np.nan
+    assert drv.finish_cycle(bad)
+    hw.read(0, DT)
+    step = np.array(FCI_LIMITS.ddq_max) * DT
+    expected_dq = dq - np.sign(dq) * np.minimum(np.abs(dq), step)
+    np.testing.assert_allclose(hw.robot_state.dq_d, expected_dq, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(hw.robot_state.q_d, q + expected_dq * DT, rtol=0, atol=1e-12)
