@@ -392,13 +392,13 @@ def test_ik_invalid_target_raises():
 SHOULDER = np.array([0.0, 0.0, 0.333])  # joint 2's origin: fixed whatever q
 
 
-def _farthest(frame, seed=0, samples=1500):
+def _farthest(frame, seed=0, samples=1500, pose=K.pose):
     """The configuration putting ``frame`` farthest from the shoulder: random search, then
-    coordinate ascent inside the limits."""
+    coordinate ascent inside the limits (``pose``: of the default model, or another's)."""
     rng = np.random.default_rng(seed)
 
     def dist(q):
-        return float(np.linalg.norm(K.pose(frame, q)[:3, 3] - SHOULDER))
+        return float(np.linalg.norm(pose(frame, q)[:3, 3] - SHOULDER))
 
     q = max((rng.uniform(LO, HI) for _ in range(samples)), key=dist)
     d, step = dist(q), 0.2
@@ -525,3 +525,36 @@ def test_a_fresh_default_model_is_the_module_model():
 def test_bad_f_t_ee_is_refused(f_t_ee):
     with pytest.raises(ValueError, match=r"^f_t_ee must be a finite 4x4 transform$"):
         K.PandaKinematics(f_t_ee=f_t_ee)
+
+
+def test_reach_bound_of_a_tool_offset_sideways_is_sound_and_tight():
+    """An end effector offset sideways from the flange axis (x 6 cm, y 3 cm, z 10 cm): the offset
+    turns with joint 7 into line with the wrist's 0.088 m, so the bound adds its full length."""
+    kin = K.PandaKinematics(f_t_ee=K.transform(None, (0.06, 0.03, 0.1)))
+    bound = kin._reach[kin.frame_index("panda_EE")]
+    _q_far, d_far = _farthest("panda_EE", samples=600, pose=kin.pose)
+    assert d_far <= bound + 1e-9
+    assert d_far >= bound - 1e-3
+
+
+def test_bounded_step_keeps_every_joint_inside_its_bounds():
+    """The damped step fixes each joint that would leave [lo, hi] at its bound and solves the
+    rest of the system for the free joints."""
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(6, 7))
+    H = J.T @ J
+    A = H + 0.1 * np.eye(7)
+    g = rng.normal(size=7) * 0.3
+    q = np.zeros(7)
+    lo, hi = np.full(7, -0.5), np.full(7, 0.5)
+    free_step = np.linalg.solve(A, g)
+    assert np.any(free_step < lo) and np.any(free_step > hi)  # the plain step leaves on both sides
+    dq = K.PandaKinematics._bounded_step(A, g, H, q, lo, hi)
+    assert np.all(q + dq >= lo - 1e-12) and np.all(q + dq <= hi + 1e-12)
+    fixed = np.isclose(q + dq, lo, atol=1e-12) | np.isclose(q + dq, hi, atol=1e-12)
+    free = ~fixed
+    assert fixed.any() and free.any()
+    np.testing.assert_allclose(A[np.ix_(free, free)] @ dq[free], g[free] - H[np.ix_(free, fixed)] @ dq[fixed],
+                               atol=1e-9)
+    inside = K.PandaKinematics._bounded_step(A, g, H, q, np.full(7, -1e3), np.full(7, 1e3))
+    np.testing.assert_allclose(inside, free_step, atol=1e-12)  # nothing near a bound: the plain step
