@@ -10,6 +10,7 @@ import pytest
 
 from franka_robot_controller_pi.hardware import fci
 from franka_robot_controller_pi.hardware.franka_sim_hw import (
+    HOLD_LIMIT_MARGIN,
     MOVING_VELOCITY,
     FrankaSimHW,
     SimConfig,
@@ -1040,3 +1041,37 @@ def test_a_reflex_in_effort_mode_brakes_from_the_measured_state(make_hw):
     expected_dq = dq - np.sign(dq) * np.minimum(np.abs(dq), step)
     np.testing.assert_allclose(hw.robot_state.dq_d, expected_dq, rtol=0, atol=1e-12)
     np.testing.assert_allclose(hw.robot_state.q_d, q + expected_dq * DT, rtol=0, atol=1e-12)
+
+
+def test_a_hold_from_the_measured_state_starts_inside_the_hold_band(make_hw):
+    """Stopping a torque controller holds from the measured state: a joint beyond the hold band
+    (HOLD_LIMIT_MARGIN inside the limits) starts its hold at the band's edge, at rest; a joint
+    exactly on the edge keeps its velocity; no desired acceleration; the arm is then held there
+    (not pulled back to where the controller started)."""
+    hw = make_hw()
+    drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+    drv.start()
+    lo, hi = np.array(FCI_LIMITS.q_min), np.array(FCI_LIMITS.q_max)
+    band_lo, band_hi = lo + HOLD_LIMIT_MARGIN, hi - HOLD_LIMIT_MARGIN
+    q, dq = START_POSE.copy(), np.zeros(7)
+    q[0], dq[0] = hi[0] - 0.5 * HOLD_LIMIT_MARGIN, -0.01  # beyond the band, moving inward
+    q[6], dq[6] = lo[6] + 0.5 * HOLD_LIMIT_MARGIN, 0.01
+    q[2], dq[2] = band_lo[2], 0.01  # exactly on the edge
+    q[4], dq[4] = band_hi[4], -0.01
+    hw.sim.set_state(q, dq)
+    hw.read(0, DT)
+    assert np.array_equal(hw.robot_state.q, q) and np.array_equal(hw.robot_state.dq, dq)
+    drv.stop()
+    hw.read(0, DT)
+    rs = hw.robot_state
+    expected_q = np.clip(q, band_lo, band_hi)
+    assert np.array_equal(rs.q_d, expected_q)
+    assert rs.dq_d[0] == 0.0 and rs.dq_d[6] == 0.0 and rs.dq_d[2] == 0.01 and rs.dq_d[4] == -0.01
+    assert np.all(rs.ddq_d == 0.0)
+    for _ in range(300):
+        hw.read(0, DT)
+        assert hw.write(0, DT) == []
+        hw.step()
+    hw.read(0, DT)
+    assert hw.robot_state.robot_mode == RobotMode.IDLE and not hw.is_moving()
+    assert np.max(np.abs(hw.robot_state.q - expected_q)) < 2e-3
