@@ -1075,3 +1075,41 @@ def test_a_hold_from_the_measured_state_starts_inside_the_hold_band(make_hw):
     hw.read(0, DT)
     assert hw.robot_state.robot_mode == RobotMode.IDLE and not hw.is_moving()
     assert np.max(np.abs(hw.robot_state.q - expected_q)) < 2e-3
+
+
+def test_command_beyond_the_upper_joint_limit_is_a_reflex_that_stops_inside(make_hw):
+    """The mirror of the q_min case: toward q_max the hold brakes in the room left before the
+    upper limit, the arm never leaves the limits (checked every cycle) and is held at rest."""
+    hw = make_hw()
+    reflexes, _ = _drive_joint4_to(hw, 0.2)
+    assert len(reflexes) == 1
+    assert {v.flag for v in reflexes[0][1]} == {"joint_motion_generator_position_limits_violation"}
+    assert reflexes[0][1][0].limit == pytest.approx(FCI_LIMITS.q_max[3])
+    hw.read(0, DT)
+    rs = hw.robot_state
+    assert abs(rs.dq[3]) < 1e-3 and rs.q[3] <= FCI_LIMITS.q_max[3] and rs.robot_mode == RobotMode.REFLEX
+
+
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_the_hold_brakes_harder_than_ddq_max_when_the_room_left_needs_it(make_hw, direction):
+    """The hold generator on a desired state moving at 1 rad/s 1 cm from the limit ahead (it
+    needs 50 rad/s^2, ddq_max is 15): it brakes at the rate the room needs, smoothly, and comes
+    to rest at the hold band's edge, never past it (white box: the generator alone)."""
+    hw = make_hw()
+    band_lo, band_hi = np.array(FCI_LIMITS.q_min) + HOLD_LIMIT_MARGIN, np.array(FCI_LIMITS.q_max) - HOLD_LIMIT_MARGIN
+    edge = band_hi[0] if direction > 0 else band_lo[0]
+    hw._q_d[:] = START_POSE
+    hw._q_d[0] = edge - direction * 0.01
+    hw._dq_d[:] = 0.0
+    hw._dq_d[0] = direction * 1.0
+    hw._holding = True
+    vs, qs = [1.0], []
+    for _ in range(40):
+        hw._hold_cycle()
+        vs.append(direction * hw._dq_d[0])
+        qs.append(direction * (edge - hw._q_d[0]))
+    dv = -np.diff(vs)
+    assert np.all(np.array(qs) >= -1e-12)  # never past the edge
+    assert vs[-1] == 0.0 and qs[-1] < 1e-4  # at rest at the edge (within the last period's travel)
+    assert dv.max() <= 1.0 / (2 * 0.01) * DT * 1.2  # about 50 rad/s^2, no stop in one cycle
+    assert dv[0] > FCI_LIMITS.ddq_max[0] * DT * 2  # harder than ddq_max from the start
