@@ -103,6 +103,16 @@ _REDONE_BY_RESET = "__init__ ends with reset(), which sets done = True and error
 _STOP_BOUNDARY = ("precision only: differs only when v0^2/2a equals |r| * (1 + 1e-9) to the last bit; measured over "
                   "1452 goals within 3e-9 of the stopping distance (a 0.5 .. 2, v 0.3 .. 0.8), 6 differ, by at "
                   "most 4.8e-10 rad and never in the arrival step")
+_SLOWDOWN_EDGE = ("precision only: differs only where the goal lies within the 1e-9 slack short of the stopping "
+                  "distance (d <= v^2/2a), where the joint can only brake onto its goal and keeps its own plan "
+                  "either way; measured over 876 goal changes (a 0.5 .. 2, v 0.3 .. 0.5, goals from 3e-9 short of "
+                  "the stopping distance to twice it): 118 differ, by at most 2.5e-10 rad, never in the arrival step")
+_SLOWDOWN_SAME = ("at its boundary both sides give the same cruise speed; measured over the same 876 goal changes "
+                  "(see above): no difference at all")
+_GUARD_UNREACHED = ("its caller scales only a joint at rest whose own plan has t_end > 0 (so d > 0) and is shorter "
+                    "than T (so T > 0): the guard is never taken")
+_CONTINUOUS = ("precision only: at the boundary both formulas give the same value (the profile is continuous "
+               "there), up to rounding")
 _SAME_SIGN = ("v0 != 0 here (the caller plans a joint at rest otherwise), so r / v0 and r * v0 have the same sign "
               "and r * v0 == 0 means r == 0, where v0^2/2a > 0 = |r| takes the same branch; only where r * v0 or "
               "v0^2 underflows (|r|, |v0| < 1e-160) do they differ, and there both branches return the 1e-12 floor")
@@ -154,7 +164,30 @@ EQUIVALENT: dict = {
          "Ruckig gives the positions as a list of Python floats: np.array makes a float64 array of it anyway"),
         ("JerkLimitedGenerator.__init__", "self.done = True", "self.done = ", _REDONE_BY_RESET),
         ("JerkLimitedGenerator.__init__", "self.error: Optional[str] = None", '= ""', _REDONE_BY_RESET),
-        ("VelocityRamp.reset", "self._announced[:] = False", "self._announced[:] = None", _NONE_IS_FALSE),
+        ("VelocityRamp.reset", "self._announced[:] = False", "self._announced[:] = ", "only a joint with a "
+         "command (want != 0) announces a braking, and set_command clears _announced for the joints it commands: "
+         "what reset leaves there is never read"),
+        ("_cruise_for_duration", "if T >= t_at_w:", "if T > t_at_w:", _SLOWDOWN_SAME),
+        ("_cruise_for_duration", "if d > stop and T > w / amax else w", "or True else w", _SLOWDOWN_EDGE),
+        ("_cruise_for_duration", "if d > stop and T > w / amax else w", "if d > stop or T > w / amax", _SLOWDOWN_EDGE),
+        ("_cruise_for_duration", "if d > stop and T > w / amax else w", "if d >= stop and", _SLOWDOWN_SAME),
+        ("_cruise_for_duration", "if d > stop and T > w / amax else w", "and T >= w / amax", "T == w/a with d > "
+         "stop cannot happen: covering more than the stopping distance takes longer than braking (w/a); measured "
+         "too (see above): no difference"),
+        ("_rest_scale", "if d <= 0.0 or T <= 0.0:", "if d <= 0.0 and T <= 0.0:", _GUARD_UNREACHED),
+        ("_rest_scale", "if d <= 0.0 or T <= 0.0:", "if d < 0.0 or T <= 0.0:", _GUARD_UNREACHED),
+        ("_rest_scale", "if d <= 0.0 or T <= 0.0:", "if d <= 0.0 or T < 0.0:", _GUARD_UNREACHED),
+        ("_rest_scale", "return 1.0", "return 2.0", _GUARD_UNREACHED),
+        ("_rest_scale", "if d >= lam * vmax * vmax / amax:", "if d > lam * vmax * vmax / amax:", _CONTINUOUS),
+        ("_rest_scale", "return min(lam, 1.0)", "return min(lam, 2.0)", "lam < 1 whenever this branch returns: "
+         "T is longer than the joint's own duration d/v + v/a (so d / (v (T - v/a)) < 1), or the own plan is a "
+         "triangle and d >= lam v^2/a then forces lam <= d a / v^2 < 1"),
+        ("rest_to_rest_duration", "if d >= vmax * vmax / amax:", "if d > vmax * vmax / amax:", _CONTINUOUS),
+        ("Plan1D.sample", "while k > 0 and self._t[k] > t:", "while k >= 0 and", "t >= 0 always (the profile's "
+         "clock starts at 0 and only grows) and the first segment starts at 0, so the loop stops at k = 0 anyway"),
+        ("Plan1D.sample", "while k > 0 and self._t[k] > t:", "self._t[k] >= t:", "precision only: at t exactly "
+         "on a segment's start the segment before, evaluated at its end, gives the same (q, v) up to rounding "
+         "(the segments are built continuous)"),
         ("_cruise_for_duration", "if r * v0 <= 0.0 or", "if r / v0 <= 0.0 or", _SAME_SIGN),
         ("_cruise_for_duration", "if r * v0 <= 0.0 or", "if r * v0 < 0.0 or", _SAME_SIGN),
         ("_cruise_for_duration", "v0 * v0 / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)",

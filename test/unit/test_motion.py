@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -1219,3 +1220,53 @@ def test_synchronized_goal_change_ahead_slows_down_to_arrive_with_the_slowest(a,
     assert np.all(vs[:-1, 0] > 0.0)  # no stop on the way
     last = finish_steps(qs, p.goal)
     assert abs(int(last[0]) - int(last[2])) <= 1
+
+
+@pytest.mark.parametrize("slow_distance", [0.3, 0.1])  # T = 0.85 s and 0.45 s: short, with a = 2
+def test_synchronized_goal_change_ahead_in_a_short_time_arrives_with_the_slowest(slow_distance):
+    """Moving at v = 0.5 toward a goal 1.6 stopping distances ahead, the slowest joint of the new
+    goal needing under a second: the moving joint slows down to arrive with it (a = 2, so the
+    time at the current speed, w/a + (d - w^2/2a)/w, is not w*a + ...)."""
+    a, v = 2.0, 0.5
+    p = TrapezoidProfile(np.full(7, a), synchronize=True)
+    p.reset(np.zeros(7))
+    p.set_goal([3.0], [v], [0])
+    for _ in range(int((v / a + 0.5) / DT)):
+        p.step(DT)
+    assert p.v[0] == pytest.approx(v)
+    stop = v * v / (2 * a)
+    T = rest_to_rest_duration(slow_distance, v, a)
+    assert stop / v + v / (2 * a) < T < 1.0
+    p.set_goal([p.q[0] + 1.6 * stop, slow_distance], [v, v], [0, 2])
+    assert p.durations()[0] == pytest.approx(T, rel=1e-6)
+    qs, vs = run_profile(p)
+    last = finish_steps(qs, p.goal)
+    assert abs(int(last[0]) - int(last[2])) <= 1
+    assert np.all(vs[:-1, 0] > 0.0)
+
+
+def test_synchronized_short_moves_from_rest_arrive_together():
+    """Under a second, too: the shorter move is scaled to the longer one's duration."""
+    p = TrapezoidProfile(ACC, synchronize=True)
+    p.reset(np.zeros(7))
+    p.set_goal([0.02, 0.1], [0.5, 0.5], [0, 1])
+    d = p.durations()
+    assert d[1] < 1.0 and d[0] == pytest.approx(d[1], rel=1e-9)
+    qs, _ = run_profile(p)
+    last = finish_steps(qs, p.goal)
+    assert abs(int(last[0]) - int(last[1])) <= 1
+
+
+def test_synchronized_duration_exactly_v_over_a_scales_without_dividing_by_zero():
+    """The slowest joint's duration T exactly equal to another joint's v/a (the boundary between
+    a scaled trapezoid and a scaled triangle): that joint is scaled, as a triangle, with no
+    division by zero on the way (not even numpy's inf and its warning)."""
+    p = TrapezoidProfile(ACC, synchronize=True)  # ACC[0] == 1.0
+    assert ACC[0] == 1.0
+    p.reset(np.zeros(7))
+    T = plan_trapezoid(0.0, 0.0, 0.3, 0.5, ACC[2]).t_end
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        p.set_goal([0.01, 0.3], [T, 0.5], [0, 2])  # joint 1: v / a == T exactly
+    d = p.durations()
+    assert d[2] == T and d[0] == pytest.approx(T, rel=1e-9)
