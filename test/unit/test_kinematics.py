@@ -545,10 +545,10 @@ def test_bounded_step_keeps_every_joint_inside_its_bounds():
     H = J.T @ J
     A = H + 0.1 * np.eye(7)
     g = rng.normal(size=7) * 0.3
-    q = np.zeros(7)
+    q = np.linspace(-0.2, 0.2, 7)
     lo, hi = np.full(7, -0.5), np.full(7, 0.5)
     free_step = np.linalg.solve(A, g)
-    assert np.any(free_step < lo) and np.any(free_step > hi)  # the plain step leaves on both sides
+    assert np.any(q + free_step < lo) and np.any(q + free_step > hi)  # the plain step leaves on both sides
     dq = K.PandaKinematics._bounded_step(A, g, H, q, lo, hi)
     assert np.all(q + dq >= lo - 1e-12) and np.all(q + dq <= hi + 1e-12)
     fixed = np.isclose(q + dq, lo, atol=1e-12) | np.isclose(q + dq, hi, atol=1e-12)
@@ -558,3 +558,37 @@ def test_bounded_step_keeps_every_joint_inside_its_bounds():
                                atol=1e-9)
     inside = K.PandaKinematics._bounded_step(A, g, H, q, np.full(7, -1e3), np.full(7, 1e3))
     np.testing.assert_allclose(inside, free_step, atol=1e-12)  # nothing near a bound: the plain step
+
+
+def _inside_the_base():
+    target = np.eye(4)
+    target[:3, 3] = (0.0, 0.0, 0.25)  # within the reach bound, not reachable inside the limits
+    return target
+
+
+def test_ik_counts_every_iteration_up_to_max_iterations():
+    r = K.solve_ik(_inside_the_base(), START_POSE, timeout=None, max_restarts=0, max_iterations=3)
+    assert not r.success and r.code == K.IKCode.NO_SOLUTION
+    assert r.attempts == 1 and r.iterations == 3 and "1 attempt(s), 3 iterations" in r.message
+
+
+class _Clock:
+    """perf_counter advancing by exactly 1 s per reading: the budget is met at a known reading."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        value = self.now
+        self.now += 1.0
+        return value
+
+
+def test_ik_budget_reached_inside_a_descent_is_timed_out(monkeypatch):
+    """Deterministic clock (no wall clock): the readings are t0 = 0, the check before the first
+    attempt 1, then one before each iteration 2, 3, 4, 5: the budget of 5 s is used up at the
+    reading 5 (>=), after 3 iterations, inside the first descent."""
+    monkeypatch.setattr(K.time, "perf_counter", _Clock())
+    r = K.solve_ik(_inside_the_base(), START_POSE, timeout=5.0, max_restarts=10, max_iterations=50)
+    assert not r.success and r.code == K.IKCode.TIMED_OUT
+    assert r.attempts == 1 and r.iterations == 3 and "within the 5 s budget" in r.message
