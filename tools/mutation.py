@@ -116,6 +116,12 @@ _CONTINUOUS = ("precision only: at the boundary both formulas give the same valu
 _SAME_SIGN = ("v0 != 0 here (the caller plans a joint at rest otherwise), so r / v0 and r * v0 have the same sign "
               "and r * v0 == 0 means r == 0, where v0^2/2a > 0 = |r| takes the same branch; only where r * v0 or "
               "v0^2 underflows (|r|, |v0| < 1e-160) do they differ, and there both branches return the 1e-12 floor")
+_HOLD_STAYS_INSIDE = ("unreachable: the hold starts with q_d inside the band (_start_hold clips it) and its braking "
+                      "keeps it there: after one period at the deceleration v^2/2room the room left is "
+                      "room * ((1 - x)^2 + 1) / 2 > room / 2 (x = v dt / room), a harder brake leaves more, and a "
+                      "joint with room <= 1e-12 stops in place; so q_n never leaves the band and this clip never acts")
+_DEADLINE_AGAIN = ("the caller checks the deadline again before any further attempt, so a descent that ran out of "
+                   "time ends the solve as TIMED_OUT whatever flag it returned")
 EQUIVALENT: dict = {
     "fci": [
         ("check_joint_command", "dtype=float", "dtype=None", _FLOAT_ARGS),
@@ -194,6 +200,12 @@ EQUIVALENT: dict = {
          "v0 * v0 / (2.0 * amax) >= abs(r) * (1.0 + _STOP_SLACK)", _STOP_BOUNDARY),
     ],
     "kinematics": [
+        ("PandaKinematics._bounded_step", "dq[free] = 0.0", "", "dq[free] is replaced by the reduced solve "
+         "right after (or free is empty); only dq[fixed] is read before that"),
+        ("PandaKinematics._lm", "timed_out = False", "timed_out = None", "only tested for truth"),
+        ("PandaKinematics._lm", "timed_out = True", "timed_out = ", _DEADLINE_AGAIN),
+        ("PandaKinematics._lm", "if ep <= tol_p and er <= tol_r:", "", "precision only: an error exactly equal "
+         "to the tolerance (to the last bit) is accepted by one and given one more iteration by the other"),
         ("matrix_to_quaternion", "if tr > 0.0:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[1, 1] > R[2, 2]:", "", _SHEPPERD),
@@ -222,6 +234,14 @@ EQUIVALENT: dict = {
          "tested for truth (write), and read() gives it a new list"),
         ("FrankaSimHW.hold_position", "self._update_mode(restart=False)", "restart=None", "restart is only "
          "tested for truth"),
+        ("FrankaSimHW._hold_cycle", "clipped = (q_n < self._hold_lo) | (q_n > self._hold_hi)", "",
+         _HOLD_STAYS_INSIDE),
+        ("FrankaSimHW._hold_cycle", "np.clip(q_n, self._hold_lo, self._hold_hi, out=q_n)", "", _HOLD_STAYS_INSIDE),
+        ("FrankaSimHW._hold_cycle", "v_n[clipped] = 0.0", "", _HOLD_STAYS_INSIDE),
+        ("FrankaSimHW._hold_cycle", "np.where(room > 1e-12,", "np.where(room >= 1e-12,", "precision only: at "
+         "a room of exactly 1e-12 rad the brake needed is v^2/2e-12 per second, which stops every |v| > 2e-9 rad/s "
+         "in one period, as the infinite one does"),
+        ("FrankaSimHW._hold_cycle", "self._apply(tau, g)", "self._apply(tau, None)", "_apply does not use g"),
     ],
     "joint_command": [
         ("CommandTable.__init__", "dtype=np.int64", "np.zeros(n, ", "the snapshot's joint_seq is made int64 by "
@@ -436,12 +456,13 @@ def _jobs(work: str, default: int) -> int:
         return int(fh.read())
 
 
-def recheck(name: str, mod: Module) -> None:
+def recheck(name: str, mod: Module, only: tuple = ()) -> None:
     """Run the surviving mutants of the last run of ``name`` (and those no test reached) again, against the
     tests as they are now (tests are only ever added, so what was killed stays killed); the results are merged."""
     work = os.path.join(SCRATCH, name)
     statuses = load_statuses(work, mod)
-    keys = [k for k, s in statuses.items() if s in ("survived", "no tests") and selected(mod, function_key(k))]
+    keys = [k for k, s in statuses.items() if s in ("survived", "no tests") and selected(mod, function_key(k))
+            and (not only or any(fnmatch.fnmatchcase(function_key(k), p) for p in only))]
     print(f"== mutation: {name}: rechecking {len(keys)} survivors against the current tests", flush=True)
     if not keys:
         return
@@ -692,6 +713,8 @@ def main(argv=None) -> int:
     ap.add_argument("--collect", action="store_true", help="do not run: read the results of the last run of a module")
     ap.add_argument("--resume", action="store_true", help="go on with a stopped run of a module (its scratch copy, "
                     "as it was: mutants with a verdict are not run again); a fresh run if there is none")
+    ap.add_argument("--only", action="append", default=[], metavar="FUNCTION",
+                    help="with --recheck: only the survivors in functions matching this pattern (repeatable)")
     ap.add_argument("--recheck", action="store_true", help="run the last run's survivors again against the current "
                     "tests, then collect")
     args = ap.parse_args(argv)
@@ -702,7 +725,7 @@ def main(argv=None) -> int:
     if not args.report:
         for name in args.modules or list(MODULES):
             if args.recheck:
-                recheck(name, MODULES[name])
+                recheck(name, MODULES[name], tuple(args.only))
             res = run_module(name, MODULES[name], args.jobs, args.collect or args.recheck, args.resume)
             results = _load_results()  # another run may have finished a module meanwhile
             results[name] = res

@@ -4,6 +4,7 @@ write -> step, as in the node."""
 
 import logging
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -1113,3 +1114,25 @@ def test_the_hold_brakes_harder_than_ddq_max_when_the_room_left_needs_it(make_hw
     assert vs[-1] == 0.0 and qs[-1] < 1e-4  # at rest at the edge (within the last period's travel)
     assert dv.max() <= 1.0 / (2 * 0.01) * DT * 1.2  # about 50 rad/s^2, no stop in one cycle
     assert dv[0] > FCI_LIMITS.ddq_max[0] * DT * 2  # harder than ddq_max from the start
+
+
+def test_the_hold_warns_of_nothing_for_a_joint_at_the_band_edge(make_hw):
+    """A joint held exactly at the hold band's edge (no room left), at rest or still moving
+    toward it, while another joint brakes: no division warning (the 1 kHz loop stays quiet),
+    the joint at the edge stops there."""
+    hw = make_hw()
+    band_hi = np.array(FCI_LIMITS.q_max) - HOLD_LIMIT_MARGIN
+    band_lo = np.array(FCI_LIMITS.q_min) + HOLD_LIMIT_MARGIN
+    hw._q_d[:] = START_POSE
+    hw._q_d[0], hw._q_d[6] = band_hi[0], band_hi[6]
+    hw._q_d[1] = band_lo[1]  # at rest on the lower edge: no room either (0 / 0)
+    hw._dq_d[:] = 0.0
+    hw._dq_d[6] = 0.2  # toward the edge it is on: no room
+    hw._dq_d[2] = 0.5  # another joint braking
+    hw._holding = True
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        hw._hold_cycle()
+    assert hw._q_d[0] == band_hi[0] and hw._q_d[6] == band_hi[6] and hw._dq_d[6] == 0.0
+    assert hw._q_d[1] == band_lo[1] and hw._dq_d[1] == 0.0
+    assert 0.0 < hw._dq_d[2] < 0.5

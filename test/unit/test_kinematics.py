@@ -592,3 +592,12 @@ def test_ik_budget_reached_inside_a_descent_is_timed_out(monkeypatch):
     r = K.solve_ik(_inside_the_base(), START_POSE, timeout=5.0, max_restarts=10, max_iterations=50)
     assert not r.success and r.code == K.IKCode.TIMED_OUT
     assert r.attempts == 1 and r.iterations == 3 and "within the 5 s budget" in r.message
+
+
+def test_the_jacobian_of_link1_is_joint1_turning_about_z():
+    q = random_configs(1, seed=2)[0]
+    J = K.zero_jacobian("panda_link1", q)
+    expected = np.zeros((6, 7))
+    expected[5, 0] = 1.0  # its origin is on joint 1's axis: no linear part
+    np.testing.assert_allclose(J, expected, atol=1e-12)
+    assert not K.zero_jacobian("panda_link0", q).any()
