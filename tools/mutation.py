@@ -120,6 +120,8 @@ _HOLD_STAYS_INSIDE = ("unreachable: the hold starts with q_d inside the band (_s
                       "keeps it there: after one period at the deceleration v^2/2room the room left is "
                       "room * ((1 - x)^2 + 1) / 2 > room / 2 (x = v dt / room), a harder brake leaves more, and a "
                       "joint with room <= 1e-12 stops in place; so q_n never leaves the band and this clip never acts")
+_EXACT_TOL = ("precision only: an error exactly equal to the tolerance (to the last bit) is accepted by one and "
+              "given one more iteration by the other")
 _DEADLINE_AGAIN = ("the caller checks the deadline again before any further attempt, so a descent that ran out of "
                    "time ends the solve as TIMED_OUT whatever flag it returned")
 EQUIVALENT: dict = {
@@ -204,8 +206,8 @@ EQUIVALENT: dict = {
          "right after (or free is empty); only dq[fixed] is read before that"),
         ("PandaKinematics._lm", "timed_out = False", "timed_out = None", "only tested for truth"),
         ("PandaKinematics._lm", "timed_out = True", "timed_out = ", _DEADLINE_AGAIN),
-        ("PandaKinematics._lm", "if ep <= tol_p and er <= tol_r:", "", "precision only: an error exactly equal "
-         "to the tolerance (to the last bit) is accepted by one and given one more iteration by the other"),
+        ("PandaKinematics._lm", "if ep <= tol_p and er <= tol_r:", "if ep < tol_p and er <= tol_r:", _EXACT_TOL),
+        ("PandaKinematics._lm", "if ep <= tol_p and er <= tol_r:", "if ep <= tol_p and er < tol_r:", _EXACT_TOL),
         ("matrix_to_quaternion", "if tr > 0.0:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[1, 1] > R[2, 2]:", "", _SHEPPERD),
