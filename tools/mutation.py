@@ -113,6 +113,8 @@ _GUARD_UNREACHED = ("its caller scales only a joint at rest whose own plan has t
                     "than T (so T > 0): the guard is never taken")
 _CONTINUOUS = ("precision only: at the boundary both formulas give the same value (the profile is continuous "
                "there), up to rounding")
+_SIGN_OF_ZERO = ("_sign(0) is never used: every caller has x != 0 (a moving joint's v, a distance r != 0) or "
+                 "multiplies it into a product only tested together with v != 0")
 _SAME_SIGN = ("v0 != 0 here (the caller plans a joint at rest otherwise), so r / v0 and r * v0 have the same sign "
               "and r * v0 == 0 means r == 0, where v0^2/2a > 0 = |r| takes the same branch; only where r * v0 or "
               "v0^2 underflows (|r|, |v0| < 1e-160) do they differ, and there both branches return the 1e-12 floor")
@@ -197,6 +199,17 @@ EQUIVALENT: dict = {
          "on a segment's start the segment before, evaluated at its end, gives the same (q, v) up to rounding "
          "(the segments are built continuous)"),
         ("_cruise_for_duration", "if r * v0 <= 0.0 or", "if r / v0 <= 0.0 or", _SAME_SIGN),
+        ("plan_trapezoid", "(r * v <= 0.0 or", "(r / v <= 0.0 or", "v != 0 here (the condition's first part): "
+         "r / v and r * v have the same sign; r * v == 0 means r == 0, where v^2/2a > 0 = |r| takes the same "
+         "branch (only an underflow of r * v or v^2 below 1e-300 could tell them apart, and then both brake)"),
+        ("_sign", "(-1.0 if x < 0.0 else 0.0)", "(-1.0 if x <= 0.0 else 0.0)", _SIGN_OF_ZERO),
+        ("_sign", "(-1.0 if x < 0.0 else 0.0)", "(-1.0 if x < 1.0 else 0.0)", _SIGN_OF_ZERO),
+        ("_sign", "(-1.0 if x < 0.0 else 0.0)", "(-1.0 if x < 0.0 else 1.0)", _SIGN_OF_ZERO),
+        ("Plan1D.__init__", "self._a_final, self._s_final = 0.0, 0.0", "self._a_final, self._s_final = 0.0, 1.0",
+         "the sign of a final brake that does not exist is never read: sample returns the goal for t >= t_end "
+         "== the final brake's start"),
+        ("Plan1D.__init__", "if segments and v != 0.0 and dist > 0.0:", "if segments and v != 0.0 or dist > 0.0:",
+         "without segments v is v0 == 0 (a joint not at rest gets a brake segment), and v == 0 makes dist 0"),
         ("_cruise_for_duration", "if r * v0 <= 0.0 or", "if r * v0 < 0.0 or", _SAME_SIGN),
         ("_cruise_for_duration", "v0 * v0 / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)",
          "v0 * v0 / (2.0 * amax) >= abs(r) * (1.0 + _STOP_SLACK)", _STOP_BOUNDARY),

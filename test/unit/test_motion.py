@@ -1270,3 +1270,28 @@ def test_synchronized_duration_exactly_v_over_a_scales_without_dividing_by_zero(
         p.set_goal([0.01, 0.3], [T, 0.5], [0, 2])  # joint 1: v / a == T exactly
     d = p.durations()
     assert d[2] == T and d[0] == pytest.approx(T, rel=1e-9)
+
+
+def test_plan_at_exactly_1_rad_s():
+    """Speed exactly 1.0 (a value a mutated comparison against 1 would pick out): from rest the
+    plan cruises and brakes in the closed-form time; moving at exactly 1.0 away from a goal it
+    brakes first, then comes back."""
+    plan = plan_trapezoid(0.0, 0.0, 2.0, 1.0, 0.5)
+    assert plan.t_end == pytest.approx(rest_to_rest_duration(2.0, 1.0, 0.5), rel=1e-12)
+    assert plan.sample(plan.t_end - 0.5) == pytest.approx((2.0 - 0.5 * 0.5 * 0.25, 0.25), rel=1e-9)
+    back = plan_trapezoid(0.0, 1.0, -1.0, 1.0, 0.5)  # at 1 rad/s, the goal behind
+    stop = 1.0 / (2 * 0.5)
+    q_max = max(back.sample(t)[0] for t in np.arange(0.0, back.t_end, 1e-3))
+    assert q_max == pytest.approx(stop, abs=1e-6)
+    assert back.t_end == pytest.approx(1.0 / 0.5 + rest_to_rest_duration(1.0 + stop, 1.0, 0.5), rel=1e-12)
+    close = plan_trapezoid(0.0, 1.0, 0.5, 1.0, 0.5)  # at 1 rad/s toward a goal nearer than the stop
+    assert close.max_abs_acceleration() <= 0.5 * (1 + 1e-12)  # it passes the goal rather than brake harder
+    assert max(close.sample(t)[0] for t in np.arange(0.0, close.t_end, 1e-3)) == pytest.approx(stop, abs=1e-6)
+
+
+def test_a_plan_already_at_its_goal_is_empty_and_bad_limits_are_named():
+    plan = plan_trapezoid(0.3, 0.0, 0.3, 1.0, 1.0)
+    assert plan.t_end == 0.0 and plan.max_abs_acceleration() == 0.0 and plan.sample(0.0) == (0.3, 0.0)
+    for vmax, amax in ((1.0, 0.0), (0.0, 1.0), (-1.0, 1.0), (1.0, -2.0)):
+        with pytest.raises(ValueError, match=r"^vmax and amax must be > 0, got "):
+            plan_trapezoid(0.0, 0.0, 1.0, vmax, amax)
