@@ -205,6 +205,11 @@ EQUIVALENT: dict = {
         ("_sign", "(-1.0 if x < 0.0 else 0.0)", "(-1.0 if x <= 0.0 else 0.0)", _SIGN_OF_ZERO),
         ("_sign", "(-1.0 if x < 0.0 else 0.0)", "(-1.0 if x < 1.0 else 0.0)", _SIGN_OF_ZERO),
         ("_sign", "(-1.0 if x < 0.0 else 0.0)", "(-1.0 if x < 0.0 else 1.0)", _SIGN_OF_ZERO),
+        ("plan_trapezoid", "if not segments:", "if segments:", "unreachable with segments: r == 0 after a brake "
+         "would need the brake to end exactly on the goal, but it is taken only when the stop lies more than "
+         "1e-9 |r| beyond the goal or the joint moves away from it; without segments both return the same plan"),
+        ("plan_trapezoid", "(r * v <= 0.0 or", "(r * v < 0.0 or", "v != 0 here: r * v == 0 means r == 0, where "
+         "v^2/2a > 0 = |r| takes the same branch (only an underflow of r * v below 1e-300 could tell them apart)"),
         ("Plan1D.__init__", "self._a_final, self._s_final = 0.0, 0.0", "self._a_final, self._s_final = 0.0, 1.0",
          "the sign of a final brake that does not exist is never read: sample returns the goal for t >= t_end "
          "== the final brake's start"),
@@ -257,6 +262,18 @@ EQUIVALENT: dict = {
          "a room of exactly 1e-12 rad the brake needed is v^2/2e-12 per second, which stops every |v| > 2e-9 rad/s "
          "in one period, as the infinite one does"),
         ("FrankaSimHW._hold_cycle", "self._apply(tau, g)", "self._apply(tau, None)", "_apply does not use g"),
+        ("FrankaSimHW._hold_cycle", "room = np.where(v > 0,", "room = np.where(v >= 0,", "only a joint at rest "
+         "(v == 0) changes side, and its room enters only v^2/2room = 0 (or the inf of no room): it stays at rest"),
+        ("FrankaSimHW._check_stopping", "ub = q_n + dq_n * np.abs(dq_n) * self._half_inv_a",
+         "ub = q_n + dq_n * np.abs(dq_n) / self._half_inv_a", "the fast path only skips work: v|v| * 2a is a "
+         "larger bound than v|v| / 2a (a = ddq_max >= 7.5 > 0.5), so it sends more samples to the full check, "
+         "which gives the same answer"),
+        ("FrankaSimHW._check_stopping", "(ub <= self._q_hi) & (ub >= self._q_lo)", "(ub < self._q_hi)", _FAST_PATH),
+        ("FrankaSimHW._check_stopping", "(ub <= self._q_hi) & (ub >= self._q_lo)", "(ub > self._q_lo)", _FAST_PATH),
+        ("FrankaSimHW._check_stopping", "bad = (stop > self._q_hi) | (stop < self._q_lo)", "(stop >= self._q_hi)",
+         "precision only: differs for a stop exactly on the limit to the last bit"),
+        ("FrankaSimHW._check_stopping", "bad = (stop > self._q_hi) | (stop < self._q_lo)", "(stop <= self._q_lo)",
+         "precision only: differs for a stop exactly on the limit to the last bit"),
     ],
     "joint_command": [
         ("CommandTable.__init__", "dtype=np.int64", "np.zeros(n, ", "the snapshot's joint_seq is made int64 by "

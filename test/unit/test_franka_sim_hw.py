@@ -1136,3 +1136,28 @@ def test_the_hold_warns_of_nothing_for_a_joint_at_the_band_edge(make_hw):
     assert hw._q_d[0] == band_hi[0] and hw._q_d[6] == band_hi[6] and hw._dq_d[6] == 0.0
     assert hw._q_d[1] == band_lo[1] and hw._dq_d[1] == 0.0
     assert 0.0 < hw._dq_d[2] < 0.5
+
+
+def test_a_fast_approach_to_a_limit_is_refused_where_it_can_still_stop(make_hw):
+    """At 2 rad/s toward q_max (a braking distance of about 0.13 rad at ddq_max, more than the
+    1/2a a per-unit-speed bound would give) the stopping check refuses the motion while the
+    arm is still about its braking distance away, and the arm stops inside the limits."""
+    hw = make_hw()
+    drv = Driver(hw, VELOCITY_JOINT_INTERFACE)
+    drv.start()
+    cmd = np.zeros(7)
+    cmd[0] = 2.0
+    out = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # and the cycle computes no NaN on the way (joints at rest)
+        for _ in range(4000):
+            out = drv.cycle(cmd)
+            if out:
+                break
+    assert out and isinstance(out[0], StoppingViolation) and out[0].joint == 0
+    v = out[0]
+    assert v.velocity > 1.9 and v.stop_position > FCI_LIMITS.q_max[0]
+    assert v.value < FCI_LIMITS.q_max[0] - 0.1  # refused about a braking distance before the limit
+    for _ in range(500):
+        drv.cycle(cmd)
+        assert hw.robot_state.q[0] <= FCI_LIMITS.q_max[0]
