@@ -113,6 +113,10 @@ _GUARD_UNREACHED = ("its caller scales only a joint at rest whose own plan has t
                     "than T (so T > 0): the guard is never taken")
 _CONTINUOUS = ("precision only: at the boundary both formulas give the same value (the profile is continuous "
                "there), up to rounding")
+_PLAN_EDGE = ("precision only: moves the brake-or-not decision by at most 2e-9 of the distance; inside that window "
+              "the brake-and-return plan stops short by under 1e-9 of d and covers the rest in microseconds, so "
+              "the 1 ms samples are those of the single brake (test_a_goal_just_beyond_the_stopping_distance_is_"
+              "reached_without_a_stop passes on these mutants: no stop sampled, the same duration)")
 _SIGN_OF_ZERO = ("_sign(0) is never used: every caller has x != 0 (a moving joint's v, a distance r != 0) or "
                  "multiplies it into a product only tested together with v != 0")
 _SAME_SIGN = ("v0 != 0 here (the caller plans a joint at rest otherwise), so r / v0 and r * v0 have the same sign "
@@ -208,6 +212,12 @@ EQUIVALENT: dict = {
         ("plan_trapezoid", "if not segments:", "if segments:", "unreachable with segments: r == 0 after a brake "
          "would need the brake to end exactly on the goal, but it is taken only when the stop lies more than "
          "1e-9 |r| beyond the goal or the joint moves away from it; without segments both return the same plan"),
+        ("plan_trapezoid", "v * v / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)", ">= abs(r) * (1.0 + _STOP_SLACK)",
+         _PLAN_EDGE),
+        ("plan_trapezoid", "v * v / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)", "> abs(r) / (1.0 + _STOP_SLACK)",
+         _PLAN_EDGE),
+        ("plan_trapezoid", "v * v / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)", "> abs(r) * (1.0 - _STOP_SLACK)",
+         _PLAN_EDGE),
         ("plan_trapezoid", "(r * v <= 0.0 or", "(r * v < 0.0 or", "v != 0 here: r * v == 0 means r == 0, where "
          "v^2/2a > 0 = |r| takes the same branch (only an underflow of r * v below 1e-300 could tell them apart)"),
         ("Plan1D.__init__", "self._a_final, self._s_final = 0.0, 0.0", "self._a_final, self._s_final = 0.0, 1.0",

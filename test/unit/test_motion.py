@@ -1295,3 +1295,21 @@ def test_a_plan_already_at_its_goal_is_empty_and_bad_limits_are_named():
     for vmax, amax in ((1.0, 0.0), (0.0, 1.0), (-1.0, 1.0), (1.0, -2.0)):
         with pytest.raises(ValueError, match=r"^vmax and amax must be > 0, got "):
             plan_trapezoid(0.0, 0.0, 1.0, vmax, amax)
+
+
+@pytest.mark.parametrize("a", [0.5, 2.0])
+def test_a_goal_just_beyond_the_stopping_distance_is_reached_without_a_stop(a):
+    """Cruising at v toward a goal 5e-10 of the stopping distance beyond it (inside the rounding
+    slack): the joint brakes onto it, never stopping short and starting again."""
+    v = 0.5
+    p = TrapezoidProfile(np.full(7, a))
+    p.reset(np.zeros(7))
+    p.set_goal([3.0], [v], [0])
+    for _ in range(int((v / a + 0.5) / DT)):
+        p.step(DT)
+    stop = v * v / (2 * a)
+    goal = p.q[0] + stop * (1 + 5e-10)
+    p.set_goal([goal], [v], [0])
+    qs, vs = run_profile(p)
+    assert np.all(vs[:-1, 0] > 0.0) and qs[-1, 0] == goal
+    assert len(qs) * DT == pytest.approx(v / a, abs=2 * DT)
