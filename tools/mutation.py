@@ -37,7 +37,8 @@ SCRATCH = os.environ.get("MUTATION_SCRATCH") or os.path.join(ROOT, ".ws", "mutat
 RESULTS = os.path.join(ROOT, "docs", "mutation-results.json")
 REPORT = os.path.join(ROOT, "docs", "MUTATION.md")
 #: Top-level entries the tests read besides src/ and test/unit (config files, plugin XML, messages).
-DATA = ("config", "launch", "msg", "srv", "action", "package.xml", "franka_robot_controllers_plugin.xml")
+DATA = ("config", "launch", "msg", "srv", "action", "standard_packages", "package.xml",
+        "franka_robot_controllers_plugin.xml")
 #: Log calls are never mutated (their text is not behaviour the core is measured on): every line of a
 #: call ``<LOGGERS>.<method>(...)`` gets mutmut's "no mutate" pragma in the scratch copy.
 LOGGERS = ("log", "logger", "LOGGER", "rospy")
@@ -98,9 +99,37 @@ _SHEPPERD = ("precision only: every branch of Shepperd's method is exact in real
              "keeps s away from 0; a mutated choice moves the result by a few ulp (measured for three of them: "
              "worst round-trip error over 20000 rotations 4.5e-15, against 1.3e-15 unmutated)")
 _NONE_IS_FALSE = "assigning None into a bool array stores False"
-_RUCKIG_RAISES = ("unreachable with ruckig 0.19: its Python binding raises an exception for every error result "
-                  "instead of returning it, so step() never takes its error branch (the exception aborts the "
-                  "controller, and the hardware holds the arm)")
+_REDONE_BY_RESET = "__init__ ends with reset(), which sets done = True and error = None again"
+_STOP_BOUNDARY = ("precision only: differs only when v0^2/2a equals |r| * (1 + 1e-9) to the last bit; measured over "
+                  "1452 goals within 3e-9 of the stopping distance (a 0.5 .. 2, v 0.3 .. 0.8), 6 differ, by at "
+                  "most 4.8e-10 rad and never in the arrival step")
+_SLOWDOWN_EDGE = ("precision only: differs only where the goal lies within the 1e-9 slack short of the stopping "
+                  "distance (d <= v^2/2a), where the joint can only brake onto its goal and keeps its own plan "
+                  "either way; measured over 876 goal changes (a 0.5 .. 2, v 0.3 .. 0.5, goals from 3e-9 short of "
+                  "the stopping distance to twice it): 118 differ, by at most 2.5e-10 rad, never in the arrival step")
+_SLOWDOWN_SAME = ("at its boundary both sides give the same cruise speed; measured over the same 876 goal changes "
+                  "(see above): no difference at all")
+_GUARD_UNREACHED = ("its caller scales only a joint at rest whose own plan has t_end > 0 (so d > 0) and is shorter "
+                    "than T (so T > 0): the guard is never taken")
+_CONTINUOUS = ("precision only: at the boundary both formulas give the same value (the profile is continuous "
+               "there), up to rounding")
+_PLAN_EDGE = ("precision only: moves the brake-or-not decision by at most 2e-9 of the distance; inside that window "
+              "the brake-and-return plan stops short by under 1e-9 of d and covers the rest in microseconds, so "
+              "the 1 ms samples are those of the single brake (test_a_goal_just_beyond_the_stopping_distance_is_"
+              "reached_without_a_stop passes on these mutants: no stop sampled, the same duration)")
+_SIGN_OF_ZERO = ("_sign(0) is never used: every caller has x != 0 (a moving joint's v, a distance r != 0) or "
+                 "multiplies it into a product only tested together with v != 0")
+_SAME_SIGN = ("v0 != 0 here (the caller plans a joint at rest otherwise), so r / v0 and r * v0 have the same sign "
+              "and r * v0 == 0 means r == 0, where v0^2/2a > 0 = |r| takes the same branch; only where r * v0 or "
+              "v0^2 underflows (|r|, |v0| < 1e-160) do they differ, and there both branches return the 1e-12 floor")
+_HOLD_STAYS_INSIDE = ("unreachable: the hold starts with q_d inside the band (_start_hold clips it) and its braking "
+                      "keeps it there: after one period at the deceleration v^2/2room the room left is "
+                      "room * ((1 - x)^2 + 1) / 2 > room / 2 (x = v dt / room), a harder brake leaves more, and a "
+                      "joint with room <= 1e-12 stops in place; so q_n never leaves the band and this clip never acts")
+_EXACT_TOL = ("precision only: an error exactly equal to the tolerance (to the last bit) is accepted by one and "
+              "given one more iteration by the other")
+_DEADLINE_AGAIN = ("the caller checks the deadline again before any further attempt, so a descent that ran out of "
+                   "time ends the solve as TIMED_OUT whatever flag it returned")
 EQUIVALENT: dict = {
     "fci": [
         ("check_joint_command", "dtype=float", "dtype=None", _FLOAT_ARGS),
@@ -142,11 +171,71 @@ EQUIVALENT: dict = {
          "error is not finite is masked by ok & ... anyway"),
         ("ConstantVelocityStepper.arrived", "dtype=float", "dtype=None", _FLOAT_ARGS),
         ("ConstantVelocityStepper.arrived", "dtype=float", ", ))", _FLOAT_ARGS),
-        ("JerkLimitedGenerator._brake", "", "", _RUCKIG_RAISES),
-        ("JerkLimitedGenerator.step", "self.error = str(res)", "", _RUCKIG_RAISES),
-        ("JerkLimitedGenerator.step", "self._brake()", "", _RUCKIG_RAISES),
+        ("JerkLimitedGenerator._brake", "res = None", 'res = ""', "'' is neither Working nor Finished, like None"),
+        ("JerkLimitedGenerator.end_position", "np.array(pos, dtype=float)", "np.array(pos, dtype=None)",
+         "Ruckig gives the positions as a list of Python floats: np.array makes a float64 array of it anyway"),
+        ("JerkLimitedGenerator.end_position", "np.array(pos, dtype=float)", "np.array(pos, )",
+         "Ruckig gives the positions as a list of Python floats: np.array makes a float64 array of it anyway"),
+        ("JerkLimitedGenerator.__init__", "self.done = True", "self.done = ", _REDONE_BY_RESET),
+        ("JerkLimitedGenerator.__init__", "self.error: Optional[str] = None", '= ""', _REDONE_BY_RESET),
+        ("VelocityRamp.reset", "self._announced[:] = False", "self._announced[:] = ", "only a joint with a "
+         "command (want != 0) announces a braking, and set_command clears _announced for the joints it commands: "
+         "what reset leaves there is never read"),
+        ("_cruise_for_duration", "if T >= t_at_w:", "if T > t_at_w:", _SLOWDOWN_SAME),
+        ("_cruise_for_duration", "if d > stop and T > w / amax else w", "or True else w", _SLOWDOWN_EDGE),
+        ("_cruise_for_duration", "if d > stop and T > w / amax else w", "if d > stop or T > w / amax", _SLOWDOWN_EDGE),
+        ("_cruise_for_duration", "if d > stop and T > w / amax else w", "if d >= stop and", _SLOWDOWN_SAME),
+        ("_cruise_for_duration", "if d > stop and T > w / amax else w", "and T >= w / amax", "T == w/a with d > "
+         "stop cannot happen: covering more than the stopping distance takes longer than braking (w/a); measured "
+         "too (see above): no difference"),
+        ("_rest_scale", "if d <= 0.0 or T <= 0.0:", "if d <= 0.0 and T <= 0.0:", _GUARD_UNREACHED),
+        ("_rest_scale", "if d <= 0.0 or T <= 0.0:", "if d < 0.0 or T <= 0.0:", _GUARD_UNREACHED),
+        ("_rest_scale", "if d <= 0.0 or T <= 0.0:", "if d <= 0.0 or T < 0.0:", _GUARD_UNREACHED),
+        ("_rest_scale", "return 1.0", "return 2.0", _GUARD_UNREACHED),
+        ("_rest_scale", "if d >= lam * vmax * vmax / amax:", "if d > lam * vmax * vmax / amax:", _CONTINUOUS),
+        ("_rest_scale", "return min(lam, 1.0)", "return min(lam, 2.0)", "lam < 1 whenever this branch returns: "
+         "T is longer than the joint's own duration d/v + v/a (so d / (v (T - v/a)) < 1), or the own plan is a "
+         "triangle and d >= lam v^2/a then forces lam <= d a / v^2 < 1"),
+        ("rest_to_rest_duration", "if d >= vmax * vmax / amax:", "if d > vmax * vmax / amax:", _CONTINUOUS),
+        ("Plan1D.sample", "while k > 0 and self._t[k] > t:", "while k >= 0 and", "t >= 0 always (the profile's "
+         "clock starts at 0 and only grows) and the first segment starts at 0, so the loop stops at k = 0 anyway"),
+        ("Plan1D.sample", "while k > 0 and self._t[k] > t:", "self._t[k] >= t:", "precision only: at t exactly "
+         "on a segment's start the segment before, evaluated at its end, gives the same (q, v) up to rounding "
+         "(the segments are built continuous)"),
+        ("_cruise_for_duration", "if r * v0 <= 0.0 or", "if r / v0 <= 0.0 or", _SAME_SIGN),
+        ("plan_trapezoid", "(r * v <= 0.0 or", "(r / v <= 0.0 or", "v != 0 here (the condition's first part): "
+         "r / v and r * v have the same sign; r * v == 0 means r == 0, where v^2/2a > 0 = |r| takes the same "
+         "branch (only an underflow of r * v or v^2 below 1e-300 could tell them apart, and then both brake)"),
+        ("_sign", "(-1.0 if x < 0.0 else 0.0)", "(-1.0 if x <= 0.0 else 0.0)", _SIGN_OF_ZERO),
+        ("_sign", "(-1.0 if x < 0.0 else 0.0)", "(-1.0 if x < 1.0 else 0.0)", _SIGN_OF_ZERO),
+        ("_sign", "(-1.0 if x < 0.0 else 0.0)", "(-1.0 if x < 0.0 else 1.0)", _SIGN_OF_ZERO),
+        ("plan_trapezoid", "if not segments:", "if segments:", "unreachable with segments: r == 0 after a brake "
+         "would need the brake to end exactly on the goal, but it is taken only when the stop lies more than "
+         "1e-9 |r| beyond the goal or the joint moves away from it; without segments both return the same plan"),
+        ("plan_trapezoid", "v * v / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)", ">= abs(r) * (1.0 + _STOP_SLACK)",
+         _PLAN_EDGE),
+        ("plan_trapezoid", "v * v / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)", "> abs(r) / (1.0 + _STOP_SLACK)",
+         _PLAN_EDGE),
+        ("plan_trapezoid", "v * v / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)", "> abs(r) * (1.0 - _STOP_SLACK)",
+         _PLAN_EDGE),
+        ("plan_trapezoid", "(r * v <= 0.0 or", "(r * v < 0.0 or", "v != 0 here: r * v == 0 means r == 0, where "
+         "v^2/2a > 0 = |r| takes the same branch (only an underflow of r * v below 1e-300 could tell them apart)"),
+        ("Plan1D.__init__", "self._a_final, self._s_final = 0.0, 0.0", "self._a_final, self._s_final = 0.0, 1.0",
+         "the sign of a final brake that does not exist is never read: sample returns the goal for t >= t_end "
+         "== the final brake's start"),
+        ("Plan1D.__init__", "if segments and v != 0.0 and dist > 0.0:", "if segments and v != 0.0 or dist > 0.0:",
+         "without segments v is v0 == 0 (a joint not at rest gets a brake segment), and v == 0 makes dist 0"),
+        ("_cruise_for_duration", "if r * v0 <= 0.0 or", "if r * v0 < 0.0 or", _SAME_SIGN),
+        ("_cruise_for_duration", "v0 * v0 / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)",
+         "v0 * v0 / (2.0 * amax) >= abs(r) * (1.0 + _STOP_SLACK)", _STOP_BOUNDARY),
     ],
     "kinematics": [
+        ("PandaKinematics._bounded_step", "dq[free] = 0.0", "", "dq[free] is replaced by the reduced solve "
+         "right after (or free is empty); only dq[fixed] is read before that"),
+        ("PandaKinematics._lm", "timed_out = False", "timed_out = None", "only tested for truth"),
+        ("PandaKinematics._lm", "timed_out = True", "timed_out = ", _DEADLINE_AGAIN),
+        ("PandaKinematics._lm", "if ep <= tol_p and er <= tol_r:", "if ep < tol_p and er <= tol_r:", _EXACT_TOL),
+        ("PandaKinematics._lm", "if ep <= tol_p and er <= tol_r:", "if ep <= tol_p and er < tol_r:", _EXACT_TOL),
         ("matrix_to_quaternion", "if tr > 0.0:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[1, 1] > R[2, 2]:", "", _SHEPPERD),
@@ -165,6 +254,36 @@ EQUIVALENT: dict = {
          "only A[:, :3, :] is read: an extra row is never used"),
         ("PandaKinematics.__init__", "A[i, 3, 3] = 1.0", "A[i, 3, 3] = ", "only A[:, :3, :] is read (the chain "
          "uses the 3x4 part): the last row is never used"),
+    ],
+    "franka_sim_hw": [
+        ("FrankaSimHW._limit_torque_rate", "dtype=float", "dtype=None", "its one caller passes the effort command "
+         "buffer, a float array: np.array copies it as floats either way"),
+        ("FrankaSimHW._limit_torque_rate", "dtype=float", ", )", "its one caller passes the effort command "
+         "buffer, a float array: np.array copies it as floats either way"),
+        ("FrankaSimHW.clear_errors", "self._collisions = []", "self._collisions = None", "_collisions is only "
+         "tested for truth (write), and read() gives it a new list"),
+        ("FrankaSimHW.hold_position", "self._update_mode(restart=False)", "restart=None", "restart is only "
+         "tested for truth"),
+        ("FrankaSimHW._hold_cycle", "clipped = (q_n < self._hold_lo) | (q_n > self._hold_hi)", "",
+         _HOLD_STAYS_INSIDE),
+        ("FrankaSimHW._hold_cycle", "np.clip(q_n, self._hold_lo, self._hold_hi, out=q_n)", "", _HOLD_STAYS_INSIDE),
+        ("FrankaSimHW._hold_cycle", "v_n[clipped] = 0.0", "", _HOLD_STAYS_INSIDE),
+        ("FrankaSimHW._hold_cycle", "np.where(room > 1e-12,", "np.where(room >= 1e-12,", "precision only: at "
+         "a room of exactly 1e-12 rad the brake needed is v^2/2e-12 per second, which stops every |v| > 2e-9 rad/s "
+         "in one period, as the infinite one does"),
+        ("FrankaSimHW._hold_cycle", "self._apply(tau, g)", "self._apply(tau, None)", "_apply does not use g"),
+        ("FrankaSimHW._hold_cycle", "room = np.where(v > 0,", "room = np.where(v >= 0,", "only a joint at rest "
+         "(v == 0) changes side, and its room enters only v^2/2room = 0 (or the inf of no room): it stays at rest"),
+        ("FrankaSimHW._check_stopping", "ub = q_n + dq_n * np.abs(dq_n) * self._half_inv_a",
+         "ub = q_n + dq_n * np.abs(dq_n) / self._half_inv_a", "the fast path only skips work: v|v| * 2a is a "
+         "larger bound than v|v| / 2a (a = ddq_max >= 7.5 > 0.5), so it sends more samples to the full check, "
+         "which gives the same answer"),
+        ("FrankaSimHW._check_stopping", "(ub <= self._q_hi) & (ub >= self._q_lo)", "(ub < self._q_hi)", _FAST_PATH),
+        ("FrankaSimHW._check_stopping", "(ub <= self._q_hi) & (ub >= self._q_lo)", "(ub > self._q_lo)", _FAST_PATH),
+        ("FrankaSimHW._check_stopping", "bad = (stop > self._q_hi) | (stop < self._q_lo)", "(stop >= self._q_hi)",
+         "precision only: differs for a stop exactly on the limit to the last bit"),
+        ("FrankaSimHW._check_stopping", "bad = (stop > self._q_hi) | (stop < self._q_lo)", "(stop <= self._q_lo)",
+         "precision only: differs for a stop exactly on the limit to the last bit"),
     ],
     "joint_command": [
         ("CommandTable.__init__", "dtype=np.int64", "np.zeros(n, ", "the snapshot's joint_seq is made int64 by "
@@ -237,7 +356,7 @@ def prepare(name: str, mod: Module) -> str:
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     shutil.copytree(os.path.join(ROOT, "src"), os.path.join(work, "src"), ignore=ignore)
     devel = _devel_package()
-    for sub in ("msg", "srv"):
+    for sub in ("msg", "srv", "cfg"):
         if os.path.isdir(os.path.join(devel, sub)):
             shutil.copytree(os.path.join(devel, sub), os.path.join(work, "src", PKG, sub), ignore=ignore)
     shutil.copytree(os.path.join(ROOT, "test", "unit"), os.path.join(work, "test", "unit"), ignore=ignore)
@@ -379,12 +498,13 @@ def _jobs(work: str, default: int) -> int:
         return int(fh.read())
 
 
-def recheck(name: str, mod: Module) -> None:
-    """Run the surviving mutants of the last run of ``name`` again, against the tests as they are now
-    (tests are only ever added, so what was killed stays killed); the results are merged."""
+def recheck(name: str, mod: Module, only: tuple = ()) -> None:
+    """Run the surviving mutants of the last run of ``name`` (and those no test reached) again, against the
+    tests as they are now (tests are only ever added, so what was killed stays killed); the results are merged."""
     work = os.path.join(SCRATCH, name)
     statuses = load_statuses(work, mod)
-    keys = [k for k, s in statuses.items() if s == "survived" and selected(mod, function_key(k))]
+    keys = [k for k, s in statuses.items() if s in ("survived", "no tests") and selected(mod, function_key(k))
+            and (not only or any(fnmatch.fnmatchcase(function_key(k), p) for p in only))]
     print(f"== mutation: {name}: rechecking {len(keys)} survivors against the current tests", flush=True)
     if not keys:
         return
@@ -409,12 +529,45 @@ def recheck(name: str, mod: Module) -> None:
         fh.write(_git("rev-parse", "--short", "HEAD").stdout.strip() + "\n")
 
 
-def run_module(name: str, mod: Module, jobs: int, collect_only: bool = False) -> dict:
-    work = os.path.join(SCRATCH, name) if collect_only else prepare(name, mod)
-    print(f"== mutation: {name} ({mod.path}) against {', '.join(mod.tests)}", flush=True)
+def _segments(work: str) -> list:
+    """[start, end] wall-clock times (epoch s) of the run's pieces: a stopped run resumed is several."""
+    path = os.path.join(work, "segments.json")
+    if not os.path.exists(path):
+        return []
+    with open(path, encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+def _last_verdict(work: str, mod: Module) -> float:
+    """When mutmut last wrote a verdict (it saves the meta file after every mutant)."""
+    meta = os.path.join(work, "mutants", "src", PKG, mod.path + ".meta")
+    return os.path.getmtime(meta) if os.path.exists(meta) else time.time()
+
+
+def _elapsed(work: str, mod: Module) -> float:
+    """Wall-clock seconds the run has been running, its pieces summed (a piece still going, or
+    stopped, ends at its last verdict)."""
+    total = 0.0
+    for start, end in _segments(work):
+        total += (end if end is not None else _last_verdict(work, mod)) - start
+    if not _segments(work):  # a run from before segments.json: from its setup to its last verdict
+        total = _last_verdict(work, mod) - os.path.getmtime(os.path.join(work, "pyproject.toml"))
+    return total
+
+
+def run_module(name: str, mod: Module, jobs: int, collect_only: bool = False, resume: bool = False) -> dict:
+    resuming = resume and os.path.exists(os.path.join(SCRATCH, name, "mutants"))
+    work = os.path.join(SCRATCH, name) if collect_only or resuming else prepare(name, mod)
+    print(f"== mutation: {name} ({mod.path}) against {', '.join(mod.tests)}"
+          + (" (resumed: mutants with a verdict are not run again)" if resuming else ""), flush=True)
     timing = os.path.join(work, "seconds.txt")
     if not collect_only:
-        t0 = time.monotonic()
+        segments = _segments(work)
+        if segments and segments[-1][1] is None:  # the piece before was stopped
+            segments[-1][1] = _last_verdict(work, mod)
+        segments.append([time.time(), None])
+        with open(os.path.join(work, "segments.json"), "w", encoding="utf-8") as fh:
+            json.dump(segments, fh)
         globs = []
         if mod.functions:
             mod_name = f"{PKG}." + mod.path[:-3].replace("/", ".")
@@ -429,11 +582,14 @@ def run_module(name: str, mod: Module, jobs: int, collect_only: bool = False) ->
         proc = mutmut(work, "run", "--max-children", str(jobs), *globs)
         if proc.returncode != 0:
             raise SystemExit(f"mutation: mutmut run failed for {name} (exit {proc.returncode})")
+        segments[-1][1] = time.time()
+        with open(os.path.join(work, "segments.json"), "w", encoding="utf-8") as fh:
+            json.dump(segments, fh)
         with open(timing, "w", encoding="utf-8") as fh:
-            fh.write(f"{time.monotonic() - t0:.1f}\n")
+            fh.write(f"{_elapsed(work, mod):.1f}\n")
     partial = not os.path.exists(timing)  # collected from a run that was stopped (or is still going)
     if partial:
-        seconds = time.time() - os.path.getmtime(os.path.join(work, "pyproject.toml"))
+        seconds = _elapsed(work, mod)
     else:
         with open(timing, encoding="utf-8") as fh:
             seconds = float(fh.read())
@@ -507,7 +663,11 @@ def write_report(results: dict) -> None:
         "(`docs/mutation-results.json` keeps every module's last run). A module *not run yet*, or a",
         "*partial run* (stopped, mutants not checked are left out of its score), did not finish in the time",
         "available: franka_sim_hw's tests run the PyBullet arm (test_franka_sim_hw.py takes 15 s unmutated on",
-        "an idle machine), and every surviving mutant runs all the tests that reach its function.",
+        "an idle machine), and every surviving mutant runs all the tests that reach its function. mutmut runs",
+        "the mutants whose tests are quickest first, so a partial run's score is that of those (the mutants left",
+        "are those of the functions the slow tests reach): it says nothing of the mutants not run. A stopped",
+        "run goes on where it stopped with `make mutation MODULE=x MUTATION_ARGS=--resume`; the survivors of a",
+        "run are run again against the current tests with `MUTATION_ARGS=--recheck` (`--only FUNCTION` for some).",
         "",
         "The bugs issue 18 named, each caught now by (planted by hand, the test failed, reverted):",
         "",
@@ -597,6 +757,10 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2, help="mutants tested in parallel (default 2)")
     ap.add_argument("--report", action="store_true", help="only rewrite docs/MUTATION.md from the JSON")
     ap.add_argument("--collect", action="store_true", help="do not run: read the results of the last run of a module")
+    ap.add_argument("--resume", action="store_true", help="go on with a stopped run of a module (its scratch copy, "
+                    "as it was: mutants with a verdict are not run again); a fresh run if there is none")
+    ap.add_argument("--only", action="append", default=[], metavar="FUNCTION",
+                    help="with --recheck: only the survivors in functions matching this pattern (repeatable)")
     ap.add_argument("--recheck", action="store_true", help="run the last run's survivors again against the current "
                     "tests, then collect")
     args = ap.parse_args(argv)
@@ -607,8 +771,8 @@ def main(argv=None) -> int:
     if not args.report:
         for name in args.modules or list(MODULES):
             if args.recheck:
-                recheck(name, MODULES[name])
-            res = run_module(name, MODULES[name], args.jobs, args.collect or args.recheck)
+                recheck(name, MODULES[name], tuple(args.only))
+            res = run_module(name, MODULES[name], args.jobs, args.collect or args.recheck, args.resume)
             results = _load_results()  # another run may have finished a module meanwhile
             results[name] = res
             with open(RESULTS, "w", encoding="utf-8") as fh:

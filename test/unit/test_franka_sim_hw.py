@@ -4,12 +4,15 @@ write -> step, as in the node."""
 
 import logging
 import math
+import warnings
 
 import numpy as np
 import pytest
 
 from franka_robot_controller_pi.hardware import fci
 from franka_robot_controller_pi.hardware.franka_sim_hw import (
+    HOLD_LIMIT_MARGIN,
+    MOVING_VELOCITY,
     FrankaSimHW,
     SimConfig,
     StoppingViolation,
@@ -26,7 +29,7 @@ from franka_robot_controller_pi.hardware.hardware_interface import (
     ControllerInfo,
     InterfaceResources,
 )
-from franka_robot_controller_pi.panda.errors import RobotMode
+from franka_robot_controller_pi.panda.errors import Errors, RobotMode
 from franka_robot_controller_pi.panda.limits import FCI_LIMITS, JOINT_NAMES, START_POSE
 
 DT = 1e-3
@@ -842,3 +845,319 @@ def test_a_low_inertia_mode_is_damped_not_excited(make_hw):
         peak.append(np.max(np.abs(hw.robot_state.dq)))
     assert not hw.has_errors(), hw.last_violations
     assert max(peak[-100:]) < 1e-3 < max(peak[:10])
+
+
+# -- issue 18, the mutation run of the safety paths ---------------------------------------------------
+
+
+def test_recovery_state_is_consistent_at_once_and_an_idle_arm_ignores_stale_commands(make_hw):
+    """Right after clear_errors (before the next read) the state says so: not in reflex, no
+    current errors, no violations, IDLE; with no controller the arm is held, whatever a stopped
+    controller's handles still say."""
+    hw = make_hw()
+    drv = Driver(hw)
+    hw.on_reflex = lambda violations: hw.do_switch([], [drv.info])
+    base = drv.start()
+    bad = base.copy()
+    bad[0] = np.nan
+    assert drv.cycle(bad) and hw.in_reflex is True and hw.last_violations
+    hw.clear_errors()
+    assert hw.in_reflex is False and hw.current_errors == Errors() and hw.last_violations == []
+    rs = hw.get_robot_state()
+    assert rs.robot_mode == RobotMode.IDLE and rs.current_errors == Errors()
+    hw.read(0, DT)
+    held = hw.robot_state.q.copy()
+    vel = [hw.get(VELOCITY_JOINT_INTERFACE).get_handle(n) for n in JOINT_NAMES]
+    for _ in range(300):  # the stopped controllers' leftovers: a position offset, a velocity
+        for h in vel:
+            h.set_command(0.5)
+        assert drv.cycle(held + 0.2) == []
+    hw.read(0, DT)
+    assert np.max(np.abs(hw.robot_state.q - held)) < 1e-4 and not hw.is_moving()
+
+
+def test_recovery_with_the_controller_still_running_follows_its_commands_again(make_hw):
+    hw = make_hw()
+    drv = Driver(hw)
+    base = drv.start()
+    bad = base.copy()
+    bad[1] = np.inf
+    assert drv.cycle(bad)  # no on_reflex: the controller stays loaded and running
+    assert hw.active_mode == "position" and hw.robot_mode == RobotMode.REFLEX
+    hw.clear_errors()
+    assert hw.get_robot_state().robot_mode == RobotMode.MOVE
+    hw.read(0, DT)
+    start = hw.robot_state.q.copy()
+    s, T = trapezoid(0.1, 0.5, 5.0)
+    for k in range(int(T / DT) + 200):
+        cmd = start.copy()
+        cmd[0] += s(k * DT)
+        assert drv.cycle(cmd) == []
+    hw.read(0, DT)
+    assert hw.robot_state.q[0] == pytest.approx(start[0] + 0.1, abs=1e-3)
+
+
+def test_a_joint_at_exactly_the_moving_threshold_is_at_rest(make_hw):
+    hw = make_hw()
+    for sign in (1.0, -1.0):
+        dq = np.zeros(7)
+        dq[5] = sign * MOVING_VELOCITY
+        hw.sim.set_state(START_POSE, dq)
+        hw.read(0, DT)
+        assert abs(hw.robot_state.dq[5]) == MOVING_VELOCITY
+        assert not hw.is_moving() and hw.prepare_switch([info("new", POSITION_JOINT_INTERFACE)], []) is None
+        hw.sim.set_state(START_POSE, dq * 1.01)
+        hw.read(0, DT)
+        assert hw.is_moving()
+    hw.sim.set_state(START_POSE)
+    hw.read(0, DT)
+    hw._dq_d[2] = -MOVING_VELOCITY  # the desired state exactly at the threshold (white box)
+    assert not hw.is_moving()
+    hw._dq_d[2] = -MOVING_VELOCITY * 1.01
+    assert hw.is_moving()
+
+
+def test_aborting_one_controller_keeps_the_others_and_their_motion(make_hw):
+    """hold_position forgets only the aborted controller's claims: a position controller with
+    an effort controller beside it goes on in position mode alone; aborting a controller that
+    only reads changes nothing, not even the desired state of a motion going on."""
+    hw = make_hw()
+    pos = Driver(hw, name="pos")
+    eff = Driver(hw, EFFORT_JOINT_INTERFACE, name="eff")
+    reader = info("reader", JOINT_STATE_INTERFACE)
+    hw.read(0, DT)
+    hw.do_switch([pos.info, eff.info, reader], [])
+    assert hw.active_mode == "position" and hw.effort_combined
+    hw.hold_position(eff.info.claimed_resources)
+    assert hw.active_mode == "position" and not hw.effort_combined
+    hw.read(0, DT)
+    base = hw.robot_state.q.copy()
+    s, _ = trapezoid(1.0, 0.5, 5.0)
+    for k in range(300):
+        cmd = base.copy()
+        cmd[0] -= s(k * DT)
+        assert pos.cycle(cmd) == []
+    hw.read(0, DT)
+    dq_d = hw.robot_state.dq_d[0]
+    assert dq_d == pytest.approx(-0.5, abs=0.01)
+    hw.hold_position(reader.claimed_resources)
+    assert hw.active_mode == "position"
+    for k in range(300, 310):  # the motion goes on as if nothing happened
+        cmd = base.copy()
+        cmd[0] -= s(k * DT)
+        assert pos.cycle(cmd) == []
+        assert hw.robot_state.dq_d[0] == pytest.approx(-0.5, abs=0.01)
+
+
+def test_a_reflex_of_several_errors_names_each_in_the_refusal(make_hw):
+    hw = make_hw(rate_limiting=False, cutoff_frequency=1000.0)
+    reflexes, _ = _drive_joint4_to(hw, -3.2, cycles=5)
+    assert len(reflexes) == 1
+    why = hw.prepare_switch([info("new", POSITION_JOINT_INTERFACE)], [])
+    flags = sorted({v.flag for v in reflexes[0][1]})
+    assert len(flags) >= 2 and f"the robot is in reflex ({', '.join(flags)}); run error recovery" in why
+
+
+def test_effort_step_down_with_rate_limiting_is_ramped_too(make_hw):
+    hw = make_hw()
+    drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+    drv.start()
+    tau = np.zeros(7)
+    tau[0] = -2.0
+    assert drv.cycle(tau) == []
+    hw.read(0, DT)
+    assert hw.robot_state.tau_J_d[0] == pytest.approx(-1.0 + 1e-6, abs=1e-9)  # -999.999 Nm/s * 1 ms
+
+
+def test_the_reflex_state_is_complete_when_on_reflex_is_called_and_reflexes_are_counted(make_hw):
+    """on_reflex sees the reflex in the robot state already (REFLEX, the errors, the last motion
+    errors, the violations); every reflex counts."""
+    hw = make_hw()
+    drv = Driver(hw)
+    seen = []
+
+    def on_reflex(violations):
+        rs = hw.get_robot_state()
+        seen.append((rs.robot_mode, rs.current_errors, rs.last_motion_errors, list(hw.last_violations)))
+
+    hw.on_reflex = on_reflex
+    base = drv.start()
+    for n in (1, 2):
+        bad = base.copy()
+        bad[2] = np.nan
+        out = drv.cycle(bad)
+        assert out and hw.reflex_count == n
+        mode, current, last, violations = seen[-1]
+        assert mode == RobotMode.REFLEX and violations == out
+        assert fci.FLAG_NON_FINITE in current and fci.FLAG_NON_FINITE in last
+        hw.clear_errors()
+        drv.start()
+
+
+def test_a_reflex_in_motion_brakes_from_the_desired_state_it_tracked(make_hw):
+    """The hold after a reflex mid-motion continues the desired trajectory (braking at most at
+    ddq_max), it does not restart from the measured state (which lags it: without the mass
+    feedforward it lags by far more than rounding)."""
+    hw = make_hw(mass_feedforward=False)
+    drv = Driver(hw)
+    base = drv.start()
+    s, _ = trapezoid(1.0, 1.5, 10.0)
+    for k in range(200):
+        cmd = base.copy()
+        cmd[0] += s(k * DT)
+        assert drv.cycle(cmd) == []
+    hw.read(0, DT)
+    q_d, dq_d = hw.robot_state.q_d.copy(), hw.robot_state.dq_d.copy()
+    lag = np.abs(hw.robot_state.q - q_d).max()
+    assert dq_d[0] > 1.0 and lag > 1e-4  # moving, the measured state behind the desired one
+    bad = q_d.copy()
+    bad[0] = np.nan
+    assert drv.finish_cycle(bad)
+    hw.read(0, DT)
+    after_q, after_dq = hw.robot_state.q_d, hw.robot_state.dq_d
+    step = np.array(FCI_LIMITS.ddq_max) * DT
+    assert np.all(np.abs(after_dq - dq_d) <= step * (1 + 1e-9))
+    assert 0.0 < after_dq[0] < dq_d[0]
+    np.testing.assert_allclose(after_q, q_d + after_dq * DT, rtol=0, atol=1e-12)
+
+
+def test_a_reflex_in_effort_mode_brakes_from_the_measured_state(make_hw):
+    """Torque control has no desired motion: the hold after its reflex starts from the state
+    measured in that cycle (not from the previous cycle's)."""
+    hw = make_hw()
+    drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+    drv.start()
+    tau = np.zeros(7)
+    tau[0] = 2.0
+    for _ in range(60):
+        assert drv.cycle(tau) == []
+    hw.read(0, DT)
+    q, dq = hw.robot_state.q.copy(), hw.robot_state.dq.copy()
+    assert dq[0] > 0.1
+    bad = tau.copy()
+    bad[0] = np.nan
+    assert drv.finish_cycle(bad)
+    hw.read(0, DT)
+    step = np.array(FCI_LIMITS.ddq_max) * DT
+    expected_dq = dq - np.sign(dq) * np.minimum(np.abs(dq), step)
+    np.testing.assert_allclose(hw.robot_state.dq_d, expected_dq, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(hw.robot_state.q_d, q + expected_dq * DT, rtol=0, atol=1e-12)
+
+
+def test_a_hold_from_the_measured_state_starts_inside_the_hold_band(make_hw):
+    """Stopping a torque controller holds from the measured state: a joint beyond the hold band
+    (HOLD_LIMIT_MARGIN inside the limits) starts its hold at the band's edge, at rest; a joint
+    exactly on the edge keeps its velocity; no desired acceleration; the arm is then held there
+    (not pulled back to where the controller started)."""
+    hw = make_hw()
+    drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+    drv.start()
+    lo, hi = np.array(FCI_LIMITS.q_min), np.array(FCI_LIMITS.q_max)
+    band_lo, band_hi = lo + HOLD_LIMIT_MARGIN, hi - HOLD_LIMIT_MARGIN
+    q, dq = START_POSE.copy(), np.zeros(7)
+    q[0], dq[0] = hi[0] - 0.5 * HOLD_LIMIT_MARGIN, -0.01  # beyond the band, moving inward
+    q[6], dq[6] = lo[6] + 0.5 * HOLD_LIMIT_MARGIN, 0.01
+    q[2], dq[2] = band_lo[2], 0.01  # exactly on the edge
+    q[4], dq[4] = band_hi[4], -0.01
+    hw.sim.set_state(q, dq)
+    hw.read(0, DT)
+    assert np.array_equal(hw.robot_state.q, q) and np.array_equal(hw.robot_state.dq, dq)
+    drv.stop()
+    hw.read(0, DT)
+    rs = hw.robot_state
+    expected_q = np.clip(q, band_lo, band_hi)
+    assert np.array_equal(rs.q_d, expected_q)
+    assert rs.dq_d[0] == 0.0 and rs.dq_d[6] == 0.0 and rs.dq_d[2] == 0.01 and rs.dq_d[4] == -0.01
+    assert np.all(rs.ddq_d == 0.0)
+    for _ in range(300):
+        hw.read(0, DT)
+        assert hw.write(0, DT) == []
+        hw.step()
+    hw.read(0, DT)
+    assert hw.robot_state.robot_mode == RobotMode.IDLE and not hw.is_moving()
+    assert np.max(np.abs(hw.robot_state.q - expected_q)) < 2e-3
+
+
+def test_command_beyond_the_upper_joint_limit_is_a_reflex_that_stops_inside(make_hw):
+    """The mirror of the q_min case: toward q_max the hold brakes in the room left before the
+    upper limit, the arm never leaves the limits (checked every cycle) and is held at rest."""
+    hw = make_hw()
+    reflexes, _ = _drive_joint4_to(hw, 0.2)
+    assert len(reflexes) == 1
+    assert {v.flag for v in reflexes[0][1]} == {"joint_motion_generator_position_limits_violation"}
+    assert reflexes[0][1][0].limit == pytest.approx(FCI_LIMITS.q_max[3])
+    hw.read(0, DT)
+    rs = hw.robot_state
+    assert abs(rs.dq[3]) < 1e-3 and rs.q[3] <= FCI_LIMITS.q_max[3] and rs.robot_mode == RobotMode.REFLEX
+
+
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_the_hold_brakes_harder_than_ddq_max_when_the_room_left_needs_it(make_hw, direction):
+    """The hold generator on a desired state moving at 1 rad/s 1 cm from the limit ahead (it
+    needs 50 rad/s^2, ddq_max is 15): it brakes at the rate the room needs, smoothly, and comes
+    to rest at the hold band's edge, never past it (white box: the generator alone)."""
+    hw = make_hw()
+    band_lo, band_hi = np.array(FCI_LIMITS.q_min) + HOLD_LIMIT_MARGIN, np.array(FCI_LIMITS.q_max) - HOLD_LIMIT_MARGIN
+    edge = band_hi[0] if direction > 0 else band_lo[0]
+    hw._q_d[:] = START_POSE
+    hw._q_d[0] = edge - direction * 0.01
+    hw._dq_d[:] = 0.0
+    hw._dq_d[0] = direction * 1.0
+    hw._holding = True
+    vs, qs = [1.0], []
+    for _ in range(40):
+        hw._hold_cycle()
+        vs.append(direction * hw._dq_d[0])
+        qs.append(direction * (edge - hw._q_d[0]))
+    dv = -np.diff(vs)
+    assert np.all(np.array(qs) >= -1e-12)  # never past the edge
+    assert vs[-1] == 0.0 and qs[-1] < 1e-4  # at rest at the edge (within the last period's travel)
+    assert dv.max() <= 1.0 / (2 * 0.01) * DT * 1.2  # about 50 rad/s^2, no stop in one cycle
+    assert dv[0] > FCI_LIMITS.ddq_max[0] * DT * 2  # harder than ddq_max from the start
+
+
+def test_the_hold_warns_of_nothing_for_a_joint_at_the_band_edge(make_hw):
+    """A joint held exactly at the hold band's edge (no room left), at rest or still moving
+    toward it, while another joint brakes: no division warning (the 1 kHz loop stays quiet),
+    the joint at the edge stops there."""
+    hw = make_hw()
+    band_hi = np.array(FCI_LIMITS.q_max) - HOLD_LIMIT_MARGIN
+    band_lo = np.array(FCI_LIMITS.q_min) + HOLD_LIMIT_MARGIN
+    hw._q_d[:] = START_POSE
+    hw._q_d[0], hw._q_d[6] = band_hi[0], band_hi[6]
+    hw._q_d[1] = band_lo[1]  # at rest on the lower edge: no room either (0 / 0)
+    hw._dq_d[:] = 0.0
+    hw._dq_d[6] = 0.2  # toward the edge it is on: no room
+    hw._dq_d[2] = 0.5  # another joint braking
+    hw._holding = True
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        hw._hold_cycle()
+    assert hw._q_d[0] == band_hi[0] and hw._q_d[6] == band_hi[6] and hw._dq_d[6] == 0.0
+    assert hw._q_d[1] == band_lo[1] and hw._dq_d[1] == 0.0
+    assert 0.0 < hw._dq_d[2] < 0.5
+
+
+def test_a_fast_approach_to_a_limit_is_refused_where_it_can_still_stop(make_hw):
+    """At 2 rad/s toward q_max (a braking distance of about 0.13 rad at ddq_max, more than the
+    1/2a a per-unit-speed bound would give) the stopping check refuses the motion while the
+    arm is still about its braking distance away, and the arm stops inside the limits."""
+    hw = make_hw()
+    drv = Driver(hw, VELOCITY_JOINT_INTERFACE)
+    drv.start()
+    cmd = np.zeros(7)
+    cmd[0] = 2.0
+    out = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # and the cycle computes no NaN on the way (joints at rest)
+        for _ in range(4000):
+            out = drv.cycle(cmd)
+            if out:
+                break
+    assert out and isinstance(out[0], StoppingViolation) and out[0].joint == 0
+    v = out[0]
+    assert v.velocity > 1.9 and v.stop_position > FCI_LIMITS.q_max[0]
+    assert v.value < FCI_LIMITS.q_max[0] - 0.1  # refused about a braking distance before the limit
+    for _ in range(500):
+        drv.cycle(cmd)
+        assert hw.robot_state.q[0] <= FCI_LIMITS.q_max[0]

@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -1100,3 +1101,266 @@ def test_jerk_limited_plans_a_very_long_motion_beside_a_fast_joint(start_j3, sta
     assert gen._inp.synchronization == ruckig.Synchronization.Phase
     gen.set_goal([start_j1 + 0.1 if start_j1 < 2.0 else start_j1 - 0.1], [speeds[1]], [0])
     assert gen._inp.synchronization == ruckig.Synchronization.Time
+
+
+# -- issue 18, the full mutation run of motion.py ------------------------------------------------
+
+
+def test_jerk_limited_state_flags_through_a_motion():
+    """done is a bool (True at rest, False while moving), error None unless Ruckig failed; the
+    last sample is at rest (velocity and acceleration exactly 0); a goal exactly on a limit is
+    accepted and reached; end_position is where the trajectory ends, duration 0 at rest."""
+    limits = fci_safe_limits(FCI_LIMITS)
+    gen = JerkLimitedGenerator(limits)
+    q0 = np.deg2rad([0, -45, 0, -100, 0, 90, 45])
+    gen.reset(q0)
+    assert gen.done is True and gen.error is None and gen.duration == 0.0
+    assert np.array_equal(gen.end_position(), q0)
+    goal = q0.copy()
+    goal[0], goal[1] = QMAX[0], QMIN[1]  # exactly on the limits
+    gen.set_goal(goal[:2], None, [0, 1])
+    assert gen.done is False and gen.error is None
+    for _ in range(50):
+        q, v, a = gen.step()
+    assert np.abs(v).max() > 0.0 and np.abs(a).max() > 0.0
+    assert gen.duration > 0.05 and np.allclose(gen.end_position(), goal, atol=1e-9)
+    assert isinstance(gen.end_position(), np.ndarray) and gen.end_position().dtype == float
+    while not gen.done:
+        q, v, a = gen.step()
+    assert gen.done is True and gen.error is None
+    assert np.array_equal(q, goal) and not v.any() and not a.any()
+    assert np.array_equal(gen.end_position(), goal) and gen.duration == 0.0
+    # a reset during a motion is at rest at once: no trajectory left over
+    gen.set_goal([q0[0]], None, [0])
+    for _ in range(50):
+        gen.step()
+    gen.reset(q0)
+    assert gen.done is True and gen.error is None and gen.duration == 0.0
+    assert np.array_equal(gen.end_position(), q0)
+    q, v, a = gen.step()
+    assert np.array_equal(q, q0) and not v.any() and not a.any()
+
+
+class _UnknownResultCode:
+    """Ruckig whose position updates end in a result code the binding cannot name (it raises
+    ValueError then, e.g. for -101); velocity updates (the brake) work, unless ``brake_fails``."""
+
+    def __init__(self, otg, brake_fails=False):
+        self.otg, self.brake_fails, self.calls = otg, brake_fails, 0
+
+    def update(self, inp, out):
+        from ruckig import ControlInterface
+
+        self.calls += 1
+        if inp.control_interface == ControlInterface.Position or self.brake_fails:
+            raise ValueError("-101 is not a valid Result")
+        return self.otg.update(inp, out)
+
+
+def _moving_generator(steps=150):
+    limits = fci_safe_limits(FCI_LIMITS)
+    gen = JerkLimitedGenerator(limits)
+    q0 = np.deg2rad([0, -45, 0, -100, 0, 90, 45])
+    gen.reset(q0)
+    goal = q0.copy()
+    goal[0] += 1.0
+    goal[2] -= 0.8
+    gen.set_goal(goal)
+    qs = [gen.step()[0] for _ in range(steps)]
+    return gen, limits, q0, goal, qs
+
+
+def test_jerk_limited_unknown_ruckig_result_brakes_to_rest_within_the_limits():
+    """A result code the binding cannot name: the error is kept with its text, and the generator
+    brakes to rest jerk-limited from where it is (no jump), then holds there: done, goal = the
+    stop, velocity and acceleration 0; a later goal moves from there again, other joints stay."""
+    gen, limits, q0, goal, qs = _moving_generator()
+    v_before = gen.v.copy()
+    assert abs(v_before[0]) > 0.1
+    real = gen._otg
+    gen._otg = _UnknownResultCode(real)
+    for _ in range(5000):
+        q, v, a = gen.step()
+        qs.append(q)
+        if gen.done:
+            break
+    assert gen.done is True
+    assert gen.error is not None and gen.error.startswith("Ruckig error: ") and "-101" in gen.error
+    check_fd_limits(np.array(qs), q0, limits)  # braked within velocity, acceleration and jerk limits
+    stop = qs[-1]
+    assert q0[0] < stop[0] < goal[0] and goal[2] < stop[2] < q0[2]  # stopped on the way, not at the goal
+    assert stop[0] > qs[150][0] + 1e-3  # it kept moving while braking
+    assert np.array_equal(gen.goal, stop)
+    assert np.allclose(gen.v, 0.0, atol=1e-12) and np.allclose(gen.acc, 0.0, atol=1e-9)
+    for _ in range(3):  # holds where it stopped
+        q, v, a = gen.step()
+        assert np.array_equal(q, stop)
+    assert np.array_equal(gen.end_position(), stop) and gen.duration == 0.0
+    gen._otg = real
+    gen.set_goal([stop[0] - 0.1], None, [0])  # position control again, from the stop
+    assert gen.error is None
+    after = run_generator(gen)
+    check_fd_limits(after, stop, limits)
+    assert after[-1][0] == stop[0] - 0.1 and np.array_equal(np.delete(after[-1], 0), np.delete(stop, 0))
+
+
+def test_jerk_limited_unknown_ruckig_result_and_failing_brake_hold_the_command():
+    gen, _limits, _q0, _goal, qs = _moving_generator()
+    gen._otg = _UnknownResultCode(gen._otg, brake_fails=True)
+    for _ in range(3):
+        q, _v, _a = gen.step()
+        assert np.array_equal(q, qs[-1]) and np.all(np.isfinite(q))
+    assert gen.error.startswith("Ruckig error: ") and gen.done is False
+
+
+def test_velocity_ramp_reset_announces_the_next_limit_braking_again():
+    ramp = VelocityRamp(ACC)
+    q = np.deg2rad([0, 0, 0, -90, 0, 90, 0])
+    q[0] = QMAX[0] - 0.031
+    for expected in (1, 2):
+        ramp.set_command([1.0], [1.0], [0])
+        for _ in range(50):
+            ramp.step(q, DT)
+        assert ramp.brake_notices == expected and ramp.last_brake == (0, 1)
+        ramp.reset()
+
+
+@pytest.mark.parametrize("a", [0.5, 2.0])
+def test_synchronized_goal_change_too_close_to_stop_brakes_comes_back_and_arrives_with_the_slowest(a):
+    """Cruising at v toward a new goal nearer than its stopping distance v^2/2a (0.8 of it; a != 1
+    so v^2/2a is not v^2*a/2): the joint brakes past the goal at a, comes back slowly enough to
+    arrive with the slowest joint of the new goal, and never passes v."""
+    v = 0.5
+    acc = np.full(7, a)
+    p = TrapezoidProfile(acc, synchronize=True)
+    p.reset(np.zeros(7))
+    p.set_goal([3.0], [v], [0])
+    for _ in range(int((v / a + 0.5) / DT)):
+        p.step(DT)
+    assert p.v[0] == pytest.approx(v)
+    stop = v * v / (2 * a)
+    q_change = p.q[0]
+    far = rest_to_rest_duration(3.0, v, a)
+    p.set_goal([q_change + 0.8 * stop, 3.0], [v, v], [0, 2])
+    durations = p.durations()
+    assert durations[2] == pytest.approx(far, rel=1e-9)
+    assert durations[0] == pytest.approx(far, rel=1e-6)
+    qs, vs = run_profile(p)
+    assert qs[:, 0].max() == pytest.approx(q_change + stop, abs=1e-9)  # braked at a, past the goal
+    last = finish_steps(qs, p.goal)
+    assert abs(int(last[0]) - int(last[2])) <= 1
+    assert np.all(np.abs(vs[:, 0]) <= v * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("a, ahead", [(0.5, 1.6), (2.0, 1.6), (0.5, 1 + 5e-10), (0.8, 1 + 5e-10)])
+def test_synchronized_goal_change_ahead_slows_down_to_arrive_with_the_slowest(a, ahead):
+    """The other side of v^2/2a, with a != 1: a goal 1.6 stopping distances ahead, or just beyond
+    the stopping distance (by 5e-10 of it, inside the rounding slack), is reached without a stop,
+    at a lower cruise speed, together with the slowest joint."""
+    v = 0.5
+    p = TrapezoidProfile(np.full(7, a), synchronize=True)
+    p.reset(np.zeros(7))
+    p.set_goal([3.0], [v], [0])
+    for _ in range(int((v / a + 0.5) / DT)):
+        p.step(DT)
+    stop = v * v / (2 * a)
+    far = rest_to_rest_duration(3.0, v, a)
+    p.set_goal([p.q[0] + ahead * stop, 3.0], [v, v], [0, 2])
+    assert p.durations()[0] == pytest.approx(far, rel=1e-6)
+    qs, vs = run_profile(p)
+    assert np.all(vs[:-1, 0] > 0.0)  # no stop on the way
+    last = finish_steps(qs, p.goal)
+    assert abs(int(last[0]) - int(last[2])) <= 1
+
+
+@pytest.mark.parametrize("slow_distance", [0.3, 0.1])  # T = 0.85 s and 0.45 s: short, with a = 2
+def test_synchronized_goal_change_ahead_in_a_short_time_arrives_with_the_slowest(slow_distance):
+    """Moving at v = 0.5 toward a goal 1.6 stopping distances ahead, the slowest joint of the new
+    goal needing under a second: the moving joint slows down to arrive with it (a = 2, so the
+    time at the current speed, w/a + (d - w^2/2a)/w, is not w*a + ...)."""
+    a, v = 2.0, 0.5
+    p = TrapezoidProfile(np.full(7, a), synchronize=True)
+    p.reset(np.zeros(7))
+    p.set_goal([3.0], [v], [0])
+    for _ in range(int((v / a + 0.5) / DT)):
+        p.step(DT)
+    assert p.v[0] == pytest.approx(v)
+    stop = v * v / (2 * a)
+    T = rest_to_rest_duration(slow_distance, v, a)
+    assert stop / v + v / (2 * a) < T < 1.0
+    p.set_goal([p.q[0] + 1.6 * stop, slow_distance], [v, v], [0, 2])
+    assert p.durations()[0] == pytest.approx(T, rel=1e-6)
+    qs, vs = run_profile(p)
+    last = finish_steps(qs, p.goal)
+    assert abs(int(last[0]) - int(last[2])) <= 1
+    assert np.all(vs[:-1, 0] > 0.0)
+
+
+def test_synchronized_short_moves_from_rest_arrive_together():
+    """Under a second, too: the shorter move is scaled to the longer one's duration."""
+    p = TrapezoidProfile(ACC, synchronize=True)
+    p.reset(np.zeros(7))
+    p.set_goal([0.02, 0.1], [0.5, 0.5], [0, 1])
+    d = p.durations()
+    assert d[1] < 1.0 and d[0] == pytest.approx(d[1], rel=1e-9)
+    qs, _ = run_profile(p)
+    last = finish_steps(qs, p.goal)
+    assert abs(int(last[0]) - int(last[1])) <= 1
+
+
+def test_synchronized_duration_exactly_v_over_a_scales_without_dividing_by_zero():
+    """The slowest joint's duration T exactly equal to another joint's v/a (the boundary between
+    a scaled trapezoid and a scaled triangle): that joint is scaled, as a triangle, with no
+    division by zero on the way (not even numpy's inf and its warning)."""
+    p = TrapezoidProfile(ACC, synchronize=True)  # ACC[0] == 1.0
+    assert ACC[0] == 1.0
+    p.reset(np.zeros(7))
+    T = plan_trapezoid(0.0, 0.0, 0.3, 0.5, ACC[2]).t_end
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        p.set_goal([0.01, 0.3], [T, 0.5], [0, 2])  # joint 1: v / a == T exactly
+    d = p.durations()
+    assert d[2] == T and d[0] == pytest.approx(T, rel=1e-9)
+
+
+def test_plan_at_exactly_1_rad_s():
+    """Speed exactly 1.0 (a value a mutated comparison against 1 would pick out): from rest the
+    plan cruises and brakes in the closed-form time; moving at exactly 1.0 away from a goal it
+    brakes first, then comes back."""
+    plan = plan_trapezoid(0.0, 0.0, 2.0, 1.0, 0.5)
+    assert plan.t_end == pytest.approx(rest_to_rest_duration(2.0, 1.0, 0.5), rel=1e-12)
+    assert plan.sample(plan.t_end - 0.5) == pytest.approx((2.0 - 0.5 * 0.5 * 0.25, 0.25), rel=1e-9)
+    back = plan_trapezoid(0.0, 1.0, -1.0, 1.0, 0.5)  # at 1 rad/s, the goal behind
+    stop = 1.0 / (2 * 0.5)
+    q_max = max(back.sample(t)[0] for t in np.arange(0.0, back.t_end, 1e-3))
+    assert q_max == pytest.approx(stop, abs=1e-6)
+    assert back.t_end == pytest.approx(1.0 / 0.5 + rest_to_rest_duration(1.0 + stop, 1.0, 0.5), rel=1e-12)
+    close = plan_trapezoid(0.0, 1.0, 0.5, 1.0, 0.5)  # at 1 rad/s toward a goal nearer than the stop
+    assert close.max_abs_acceleration() <= 0.5 * (1 + 1e-12)  # it passes the goal rather than brake harder
+    assert max(close.sample(t)[0] for t in np.arange(0.0, close.t_end, 1e-3)) == pytest.approx(stop, abs=1e-6)
+
+
+def test_a_plan_already_at_its_goal_is_empty_and_bad_limits_are_named():
+    plan = plan_trapezoid(0.3, 0.0, 0.3, 1.0, 1.0)
+    assert plan.t_end == 0.0 and plan.max_abs_acceleration() == 0.0 and plan.sample(0.0) == (0.3, 0.0)
+    for vmax, amax in ((1.0, 0.0), (0.0, 1.0), (-1.0, 1.0), (1.0, -2.0)):
+        with pytest.raises(ValueError, match=r"^vmax and amax must be > 0, got "):
+            plan_trapezoid(0.0, 0.0, 1.0, vmax, amax)
+
+
+@pytest.mark.parametrize("a", [0.5, 2.0])
+def test_a_goal_just_beyond_the_stopping_distance_is_reached_without_a_stop(a):
+    """Cruising at v toward a goal 5e-10 of the stopping distance beyond it (inside the rounding
+    slack): the joint brakes onto it, never stopping short and starting again."""
+    v = 0.5
+    p = TrapezoidProfile(np.full(7, a))
+    p.reset(np.zeros(7))
+    p.set_goal([3.0], [v], [0])
+    for _ in range(int((v / a + 0.5) / DT)):
+        p.step(DT)
+    stop = v * v / (2 * a)
+    goal = p.q[0] + stop * (1 + 5e-10)
+    p.set_goal([goal], [v], [0])
+    qs, vs = run_profile(p)
+    assert np.all(vs[:-1, 0] > 0.0) and qs[-1, 0] == goal
+    assert len(qs) * DT == pytest.approx(v / a, abs=2 * DT)
