@@ -577,10 +577,17 @@ def run_module(name: str, mod: Module, jobs: int, collect_only: bool = False, re
                     globs.append(f"{mod_name}.xǁ{cls}ǁ{meth}__mutmut_*")
                 else:
                     globs.append(f"{mod_name}.x_{pat}__mutmut_*")
+        if resuming and globs:
+            # mutmut runs every mutant it is given by name, verdict or not: name only those without one
+            meta = os.path.join(work, "mutants", "src", PKG, mod.path + ".meta")
+            with open(meta, encoding="utf-8") as fh:
+                codes = json.load(fh)["exit_code_by_key"]
+            globs = [k for k, c in codes.items() if c is None and selected(mod, function_key(k))]
         with open(os.path.join(work, "jobs.txt"), "w", encoding="utf-8") as fh:
             fh.write(f"{jobs}\n")
-        proc = mutmut(work, "run", "--max-children", str(jobs), *globs)
-        if proc.returncode != 0:
+        nothing_left = resuming and bool(mod.functions) and not globs
+        proc = None if nothing_left else mutmut(work, "run", "--max-children", str(jobs), *globs)
+        if proc is not None and proc.returncode != 0:
             raise SystemExit(f"mutation: mutmut run failed for {name} (exit {proc.returncode})")
         segments[-1][1] = time.time()
         with open(os.path.join(work, "segments.json"), "w", encoding="utf-8") as fh:
