@@ -274,3 +274,11 @@ def test_pose_command_as_16_column_major_values():
     p.process_pose(T.flatten(order="F"))
     assert p.last_violations == []
     np.testing.assert_allclose(p.pose, T, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [424, 880, 1629])
+def test_rate_limiter_never_turns_the_acceleration_into_a_jerk_over_the_limit(seed):
+    """The seeds of the property test above that once failed: clamping the acceleration's norm (to
+    its limit or the braking bound) turned it as well, and the jerk that implied reached 13541 >
+    12500 rad/s^3 (cartesian_motion_generator_acceleration_discontinuity) with rate limiting on."""
+    test_rate_limited_processor_never_violates.hypothesis.inner_test(seed)

@@ -191,8 +191,20 @@ def _limit_vector(v_cmd, v_last, a_last, V: float, A: float, J: float, dt: float
     b = u0 * v0 + u1 * v1 + u2 * v2
     disc = b * b - (v0 * v0 + v1 * v1 + v2 * v2) + V * V
     d = -b + math.sqrt(max(disc, 0.0))  # distance along u to the velocity sphere |v| = V
-    step = min(an, min(J / A * d, A)) * dt
-    return [v0 + u0 * step, v1 + u1 * step, v2 + u2 * step]
+    s = min(an, min(J / A * d, A))
+    n0, n1, n2 = u0 * s, u1 * s, u2 * s
+    # Clamping the acceleration's norm (to A, or to the braking bound) can turn it as well as shorten
+    # it: the jerk it implies, (a_new - a_last) / dt, may then exceed J by up to J (a seed in 650 of
+    # test_fci_cartesian's random pose targets gave 13541 > 12500 rad/s^3, a reflex).  Move the
+    # acceleration back towards the last one until the jerk is J: a blend of two accelerations within
+    # the limit stays within it, and one step's velocity error is below the 3-packet velocity margin.
+    p0, p1, p2 = float(a_last[0]), float(a_last[1]), float(a_last[2])
+    e0, e1, e2 = n0 - p0, n1 - p1, n2 - p2
+    en = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) / dt
+    if en > J:
+        f = J / en
+        n0, n1, n2 = p0 + e0 * f, p1 + e1 * f, p2 + e2 * f
+    return [v0 + n0 * dt, v1 + n1 * dt, v2 + n2 * dt]
 
 
 def limit_rate_cartesian_velocity(v_cmd, v_last, a_last, limits: CartesianLimits, dt: float = fci.DT,
