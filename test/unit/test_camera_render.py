@@ -274,6 +274,8 @@ def test_a_scene_that_has_not_moved_is_not_rendered_again():
         r.reuse = False
         fresh = r.render_color()
         r.reuse = True
+        r.set_joint_positions(dict(zip(JOINT_NAMES, q)))
+        assert r.render_color() is c0  # back where it was rendered
         assert fresh is not c0
         assert np.mean(np.abs(fresh.depth.astype(float) - c0.depth) > 1e-4) < 1e-3  # edge pixels at most
         assert np.mean(np.any(fresh.rgb != c0.rgb, axis=2)) < 1e-3

@@ -51,9 +51,10 @@ TINY_RENDERER_SAMPLE_OFFSET = 0.0
 #: A link is hidden from a render only if its bounds lie this many pixels outside the image.
 CULL_MARGIN_PX = 4.0
 #: A render is reused while no joint has turned by more than this (rad) and no body has moved by more
-#: than this (m; its quaternion's components by more than this): 1e-5 rad over the arm's 1.2 m reach is
-#: 0.012 mm, a hundredth of a pixel at the depth range's near end.
-REUSE_TOLERANCE = 1e-5
+#: than this (m; its quaternion's components by more than this): 1e-4 rad over the arm's 1.2 m reach is
+#: 0.12 mm, a fifth of a pixel at the depth range's near end.  (Objects resting on the table creep by
+#: ~3e-5 m/s in the simulation: with 1e-5 the picture was rendered again every few frames.)
+REUSE_TOLERANCE = 1e-4
 
 
 def mesh_bounds(path: str, scale=(1.0, 1.0, 1.0)) -> Optional[np.ndarray]:
