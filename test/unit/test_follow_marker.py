@@ -140,11 +140,19 @@ def test_logic_failed_ik_sends_nothing_and_says_why():
     assert not logic.last_result.success
 
 
-def test_logic_without_joint_states_sends_nothing():
-    logic = F.FollowLogic(settle_time=0.0)
-    logic.on_target(K.pose("panda_hand", Q_GOAL), 0.0)
-    cmd, log = logic.step(0.1)
-    assert cmd is None and "joint_states" in log
+def test_logic_without_joint_states_sends_nothing_and_keeps_the_target_for_them():
+    """A target (a latched one, published at start-up) that comes before the first joint state
+    waits for it instead of being dropped (cartesian_pose.test lost its target that way once)."""
+    logic = F.FollowLogic(settle_time=0.0, ik_timeout=2.0)
+    T = K.pose("panda_hand", Q_GOAL)
+    logic.on_target(T, 0.0)
+    for t in (0.1, 0.2, 0.5):
+        assert logic.step(t) == (None, None)
+    logic.on_joint_positions(START_POSE)
+    cmd, log = logic.step(0.6)
+    assert cmd is not None and "sending" in log
+    assert np.linalg.norm(K.pose("panda_hand", cmd.positions)[:3, 3] - T[:3, 3]) < 1e-4
+    assert logic.step(0.7) == (None, None)  # sent once
 
 
 def test_logic_other_link():

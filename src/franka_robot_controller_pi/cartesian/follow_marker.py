@@ -140,12 +140,13 @@ class FollowLogic:
         return None if self.q is None else self.model.pose(self.link, self.q)
 
     def step(self, now: float) -> tuple[JointCommand | None, str | None]:
-        """(command to send or None, a log line or None)."""
+        """(command to send or None, a log line or None).  A target that comes before the first
+        joint state waits for it (a latched target published at start-up was dropped otherwise)."""
+        if self.q is None:
+            return None, None
         target = self.settle.poll(now)
         if target is None:
             return None, None
-        if self.q is None:
-            return None, "target ignored: no /joint_states received yet"
         try:
             result = self.model.solve_ik(
                 target, self.q, frame=self.link, timeout=self.ik_timeout, avoid_limits_margin=self.margin
