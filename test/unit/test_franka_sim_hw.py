@@ -455,16 +455,21 @@ def test_measured_state_outside_limits_is_a_reflex(make_hw):
     assert hw.robot_state.q[5] >= FCI_LIMITS.q_min[5] - 1e-6  # pushed back inside (stop + hold target)
 
 
-def test_stopping_a_moving_controller_brakes_and_holds(make_hw):
-    hw = make_hw()
-    drv = Driver(hw)
-    base = drv.start()
+def _drive_joint1_fast(drv, base) -> None:
+    """200 cycles of a trapezoid on joint 1 (1 rad at 1.5 rad/s), no violation; the state read after."""
     s, _ = trapezoid(1.0, 1.5, 10.0)
     for k in range(200):
         cmd = base.copy()
         cmd[0] += s(k * DT)
         assert drv.cycle(cmd) == []
-    hw.read(0, DT)
+    drv.hw.read(0, DT)
+
+
+def test_stopping_a_moving_controller_brakes_and_holds(make_hw):
+    hw = make_hw()
+    drv = Driver(hw)
+    base = drv.start()
+    _drive_joint1_fast(drv, base)
     assert abs(hw.robot_state.dq[0]) > 1.0
     drv.stop()
     assert hw.active_mode is None
@@ -1001,12 +1006,7 @@ def test_a_reflex_in_motion_brakes_from_the_desired_state_it_tracked(make_hw):
     hw = make_hw(mass_feedforward=False)
     drv = Driver(hw)
     base = drv.start()
-    s, _ = trapezoid(1.0, 1.5, 10.0)
-    for k in range(200):
-        cmd = base.copy()
-        cmd[0] += s(k * DT)
-        assert drv.cycle(cmd) == []
-    hw.read(0, DT)
+    _drive_joint1_fast(drv, base)
     q_d, dq_d = hw.robot_state.q_d.copy(), hw.robot_state.dq_d.copy()
     lag = np.abs(hw.robot_state.q - q_d).max()
     assert dq_d[0] > 1.0 and lag > 1e-4  # moving, the measured state behind the desired one

@@ -1225,18 +1225,24 @@ def test_velocity_ramp_reset_announces_the_next_limit_braking_again():
         ramp.reset()
 
 
+def _cruising(a: float, v: float, synchronize: bool = True) -> TrapezoidProfile:
+    """A trapezoid (acceleration a on every joint) with joint 1 cruising at v toward 3 rad, 0.5 s
+    after it reached v."""
+    p = TrapezoidProfile(np.full(7, a), synchronize=synchronize)
+    p.reset(np.zeros(7))
+    p.set_goal([3.0], [v], [0])
+    for _ in range(int((v / a + 0.5) / DT)):
+        p.step(DT)
+    return p
+
+
 @pytest.mark.parametrize("a", [0.5, 2.0])
 def test_synchronized_goal_change_too_close_to_stop_brakes_comes_back_and_arrives_with_the_slowest(a):
     """Cruising at v toward a new goal nearer than its stopping distance v^2/2a (0.8 of it; a != 1
     so v^2/2a is not v^2*a/2): the joint brakes past the goal at a, comes back slowly enough to
     arrive with the slowest joint of the new goal, and never passes v."""
     v = 0.5
-    acc = np.full(7, a)
-    p = TrapezoidProfile(acc, synchronize=True)
-    p.reset(np.zeros(7))
-    p.set_goal([3.0], [v], [0])
-    for _ in range(int((v / a + 0.5) / DT)):
-        p.step(DT)
+    p = _cruising(a, v)
     assert p.v[0] == pytest.approx(v)
     stop = v * v / (2 * a)
     q_change = p.q[0]
@@ -1258,11 +1264,7 @@ def test_synchronized_goal_change_ahead_slows_down_to_arrive_with_the_slowest(a,
     the stopping distance (by 5e-10 of it, inside the rounding slack), is reached without a stop,
     at a lower cruise speed, together with the slowest joint."""
     v = 0.5
-    p = TrapezoidProfile(np.full(7, a), synchronize=True)
-    p.reset(np.zeros(7))
-    p.set_goal([3.0], [v], [0])
-    for _ in range(int((v / a + 0.5) / DT)):
-        p.step(DT)
+    p = _cruising(a, v)
     stop = v * v / (2 * a)
     far = rest_to_rest_duration(3.0, v, a)
     p.set_goal([p.q[0] + ahead * stop, 3.0], [v, v], [0, 2])
@@ -1279,11 +1281,7 @@ def test_synchronized_goal_change_ahead_in_a_short_time_arrives_with_the_slowest
     goal needing under a second: the moving joint slows down to arrive with it (a = 2, so the
     time at the current speed, w/a + (d - w^2/2a)/w, is not w*a + ...)."""
     a, v = 2.0, 0.5
-    p = TrapezoidProfile(np.full(7, a), synchronize=True)
-    p.reset(np.zeros(7))
-    p.set_goal([3.0], [v], [0])
-    for _ in range(int((v / a + 0.5) / DT)):
-        p.step(DT)
+    p = _cruising(a, v)
     assert p.v[0] == pytest.approx(v)
     stop = v * v / (2 * a)
     T = rest_to_rest_duration(slow_distance, v, a)
@@ -1353,11 +1351,7 @@ def test_a_goal_just_beyond_the_stopping_distance_is_reached_without_a_stop(a):
     """Cruising at v toward a goal 5e-10 of the stopping distance beyond it (inside the rounding
     slack): the joint brakes onto it, never stopping short and starting again."""
     v = 0.5
-    p = TrapezoidProfile(np.full(7, a))
-    p.reset(np.zeros(7))
-    p.set_goal([3.0], [v], [0])
-    for _ in range(int((v / a + 0.5) / DT)):
-        p.step(DT)
+    p = _cruising(a, v, synchronize=False)
     stop = v * v / (2 * a)
     goal = p.q[0] + stop * (1 + 5e-10)
     p.set_goal([goal], [v], [0])
