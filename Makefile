@@ -54,6 +54,8 @@ $(WS)/.build-stamp: $(VENV)/.pip-stamp CMakeLists.txt package.xml setup.py \
 	  catkin_make --force-cmake -DPYTHON_EXECUTABLE=$(PY) -DCATKIN_ENABLE_TESTING=ON \
 	    -DCMAKE_BUILD_TYPE=Release > $(WS)/build.log 2>&1 \
 	  || { tail -40 $(WS)/build.log; echo "catkin_make failed; full log: $(WS)/build.log"; exit 1; }
+	@# The compiled 1 kHz kernels into numba's cache (a fresh checkout's first node would compile for ~6 s).
+	./env.sh $(PY) tools/warm-kernels.py
 	touch $@
 
 demo: build

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..panda.limits import JOINT_NAMES, NUM_JOINTS, ROBOT_RESOURCE, JointLimits, read_only
+from . import compiled
 
 #: Control period of the FCI (s).
 DT = 1e-3
@@ -222,6 +223,64 @@ def _limit_velocity(dq_cmd, dq_last, ddq_last, vmax, amax, ratio, jmax_dt, dt):
     lower = np.maximum(ratio * (-vmax - dq_last), -amax)
     acc = np.maximum(np.minimum(acc, upper), lower)
     return dq_last + acc * dt
+
+
+# Rows of CommandProcessor's constants for the compiled sample (_joint_sample).
+_C_VMAX, _C_AMAX, _C_RATIO, _C_JMAX_DT, _C_Q_MIN, _C_Q_MAX, _C_DQ_MAX, _C_DDQ_MAX, _C_DDDQ_MAX = range(9)
+
+
+def _joint_sample(cmd, q_last, dq_last, ddq_last, velocity, k, limit, dt, c, out):
+    """One received joint command sample, compiled (:mod:`.compiled`): filter, rate limiter and the
+    differences, into ``out`` (rows q, dq, ddq, dddq); True when the command is finite and the sample
+    meets every condition of :func:`check_joint_command` (the 1 kHz case), False otherwise (then the
+    caller redoes the sample in numpy, which reports what is wrong; ``out`` is then meaningless).
+
+    The same arithmetic as ``process_position`` / ``process_velocity`` with ``_limit_velocity`` (same
+    operations in the same order: the results are equal to the bit); ``velocity`` selects the
+    interface, ``c`` holds the constants (rows ``_C_*``)."""
+    for i in range(7):
+        if not math.isfinite(cmd[i]):
+            return False
+    ok = True
+    for i in range(7):
+        ql, vl, al = q_last[i], dq_last[i], ddq_last[i]
+        x = cmd[i]
+        if velocity:
+            if k != 1.0:
+                x = vl + k * (x - vl)
+            v_cmd = x
+        else:
+            if k != 1.0:
+                x = ql + k * (x - ql)
+            v_cmd = (x - ql) / dt
+        if limit:
+            acc = (v_cmd - vl) / dt
+            acc = min(max(acc, al - c[_C_JMAX_DT, i]), al + c[_C_JMAX_DT, i])
+            upper = min(c[_C_RATIO, i] * (c[_C_VMAX, i] - vl), c[_C_AMAX, i])
+            lower = max(c[_C_RATIO, i] * (-c[_C_VMAX, i] - vl), -c[_C_AMAX, i])
+            acc = max(min(acc, upper), lower)
+            v = vl + acc * dt
+        else:
+            v = v_cmd
+        if velocity:
+            q = ql + v * dt
+            dq = v
+        else:
+            q = ql + v * dt if limit else x
+            dq = (q - ql) / dt
+        ddq = (dq - vl) / dt
+        dddq = (ddq - al) / dt
+        out[0, i] = q
+        out[1, i] = dq
+        out[2, i] = ddq
+        out[3, i] = dddq
+        if not (abs(dq) <= c[_C_DQ_MAX, i] and abs(ddq) <= c[_C_DDQ_MAX, i] and abs(dddq) <= c[_C_DDDQ_MAX, i]
+                and q <= c[_C_Q_MAX, i] and q >= c[_C_Q_MIN, i]):
+            ok = False
+    return ok
+
+
+joint_sample = compiled.kernel(_joint_sample)
 
 
 def _as7(name: str, values) -> np.ndarray:
@@ -493,6 +552,9 @@ class CommandProcessor:
         self._amax = self.effective.ddq_max
         self._ratio = read_only(self.effective.dddq_max / self._amax)
         self._jmax_dt = read_only(self.effective.dddq_max * dt)
+        self._consts = read_only(np.array([
+            self._vmax, self._amax, self._ratio, self._jmax_dt, limits.q_min, limits.q_max, limits.dq_max,
+            limits.ddq_max, limits.dddq_max], dtype=float))
         self.last_violations: list[Violation] = []
         self.consecutive_lost = 0
         self._mode = POSITION_MODE
@@ -530,11 +592,24 @@ class CommandProcessor:
             dq_cmd, self.dq_d, self.ddq_d, self._vmax, self._amax, self._ratio, self._jmax_dt, self.dt
         )
 
+    def _compiled(self, cmd, velocity: bool) -> bool:
+        """The sample through the compiled kernel; True when it was committed (fine and finite)."""
+        out = np.empty((4, NUM_JOINTS))
+        if not joint_sample(cmd, self.q_d, self.dq_d, self.ddq_d, velocity, self._k, self.rate_limiting, self.dt,
+                            self._consts, out):
+            return False
+        out.setflags(write=False)
+        self.q_d, self.dq_d, self.ddq_d, self.dddq_d = out
+        self.last_violations = []
+        return True
+
     def process_position(self, q_cmd):
         """One cycle of a joint position command; returns (q_d, dq_d, ddq_d)."""
         q_cmd = np.array(_as7("q_cmd", q_cmd))  # a copy: it may become the committed state
         self.consecutive_lost = 0
         self._mode = POSITION_MODE
+        if compiled.ENABLED and self._compiled(q_cmd, False):
+            return self.q_d, self.dq_d, self.ddq_d
         if not np.isfinite(q_cmd).all():
             return self._reject_non_finite(POSITION_MODE, q_cmd)
         dt = self.dt
@@ -553,6 +628,8 @@ class CommandProcessor:
         dq_cmd = np.array(_as7("dq_cmd", dq_cmd))  # a copy: it may become the committed state
         self.consecutive_lost = 0
         self._mode = VELOCITY_MODE
+        if compiled.ENABLED and self._compiled(dq_cmd, True):
+            return self.q_d, self.dq_d, self.ddq_d
         if not np.isfinite(dq_cmd).all():
             return self._reject_non_finite(VELOCITY_MODE, dq_cmd)
         dq_last = self.dq_d

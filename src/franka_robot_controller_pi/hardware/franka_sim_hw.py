@@ -123,7 +123,7 @@ from ..panda.limits import (
     JointLimits,
 )
 from ..paths import SOURCE_ROOT
-from . import fci, fci_cartesian
+from . import compiled, fci, fci_cartesian, rigid_body
 from .collision import ACCELERATION_PHASE, CollisionBehavior, CollisionDetector
 from .franka_model import (
     DEFAULT_CARTESIAN_IMPEDANCE,
@@ -487,6 +487,46 @@ for _name, _group in _LAZY_FIELDS.items():
     setattr(_LazyRobotState, _name, _lazy_property(_name, _group))
 
 
+# Rows of FrankaSimHW's constants for the compiled joint-tracking cycle (_track_joint).
+_T_Q_LO, _T_Q_HI, _T_HALF_INV_A, _T_DQ_MAX, _T_TAU_MAX = range(5)
+
+
+def _track_joint(q, dq, q_d, dq_d, q_n, dq_n, ddq_n, feedforward, K, D, K_acc, D_acc, c,
+                 X_R, X_p, axis, body_link, mass, com, inertia, gravity, acc, tau):
+    """The rest of a joint position / velocity cycle after a fine sample, compiled (:mod:`.compiled`):
+    the stopping bound (``_check_stopping``'s fast test), the measured-state check
+    (``fci.check_measured_state``), the internal impedance (``_impedance``, its inverse dynamics
+    :func:`.rigid_body.rnea`) and the clamp to tau_max, with the same operations in the same order.
+    Returns True when every check passed and the torque is finite: ``tau`` then holds the torque to
+    apply.  False: the caller redoes the cycle in numpy, which reports what is wrong (nothing here
+    has changed any state but the scratch arrays ``acc`` and ``tau``)."""
+    for i in range(7):
+        ub = q_n[i] + dq_n[i] * abs(dq_n[i]) * c[_T_HALF_INV_A, i]
+        if not (ub <= c[_T_Q_HI, i] and ub >= c[_T_Q_LO, i]):
+            return False
+        if not (q[i] >= c[_T_Q_LO, i] and q[i] <= c[_T_Q_HI, i] and abs(dq[i]) <= c[_T_DQ_MAX, i]):
+            return False
+    if feedforward:
+        for i in range(7):
+            acc[i] = ddq_n[i] + (K_acc[i] * (q_d[i] - q[i]) + D_acc[i] * (dq_d[i] - dq[i]))
+        rigid_body.rnea(q, dq, acc, X_R, X_p, axis, body_link, mass, com, inertia, gravity, tau)
+    else:
+        for i in range(7):
+            acc[i] = 0.0
+        rigid_body.rnea(q, dq, acc, X_R, X_p, axis, body_link, mass, com, inertia, gravity, tau)
+        for i in range(7):
+            tau[i] = K[i] * (q_d[i] - q[i]) + D[i] * (dq_d[i] - dq[i]) + tau[i]
+    for i in range(7):
+        t = tau[i]
+        if not math.isfinite(t):
+            return False
+        tau[i] = min(max(t, -c[_T_TAU_MAX, i]), c[_T_TAU_MAX, i])
+    return True
+
+
+track_joint = compiled.kernel(_track_joint)
+
+
 class FrankaSimHW(RobotHW):
     """The simulated Panda behind franka_hw's interfaces.  See the module docstring.
 
@@ -620,6 +660,10 @@ class FrankaSimHW(RobotHW):
         self._K_acc = self._K / self._inertia0
         self._D_acc = self._D / self._inertia0
         self.processor = fci.CommandProcessor(lim, cfg.rate_limiting, cfg.cutoff_frequency, dt)
+        self._track_consts = np.array([self._q_lo, self._q_hi, self._half_inv_a, np.asarray(lim.dq_max, dtype=float),
+                                       self._tau_max])
+        self._track_acc = np.zeros(n)
+        self._track_tau = np.zeros(n)
         self.cartesian_processor = fci_cartesian.CartesianCommandProcessor(
             cfg.rate_limiting, cfg.cutoff_frequency, q3_limits=(lim.q_min[2], lim.q_max[2]), dt=dt)
         self._loss = cfg.packet_loss_model() if cfg.packet_loss_enabled else None
@@ -884,6 +928,8 @@ class FrankaSimHW(RobotHW):
                 q_n, dq_n, ddq_n = proc.process_velocity(self._vel_cmd)
             violations = list(proc.last_violations)
             if not violations:
+                if not (lost or self._effort_combined) and self._track_compiled(q_n, dq_n, ddq_n):
+                    return []
                 violations = self._check_stopping(q_n, dq_n)
         if mode == MODE_EFFORT or self._effort_combined:
             if lost:
@@ -986,6 +1032,33 @@ class FrankaSimHW(RobotHW):
         self._dq_d[:] = dq_n
         self._ddq_d[:] = ddq_n
         return tau, None
+
+    def _track_compiled(self, q_n, dq_n, ddq_n) -> bool:
+        """A fine joint sample's stopping and measured checks, impedance and clamp in the compiled kernel
+        (:func:`track_joint`), the torque applied; False (nothing changed) where numba is absent, the
+        model has no compiled chain (a payload's correction) or a check fails: then the numpy path runs."""
+        chain = self._chain
+        if chain is None:
+            return False
+        tau = self._track_tau
+        if not track_joint(self._q, self._dq, self._q_d, self._dq_d, q_n, dq_n, ddq_n, self._feedforward,
+                           self._K, self._D, self._K_acc, self._D_acc, self._track_consts, chain.X_R, chain.X_p,
+                           chain.axis, chain.body_link, chain.mass, chain.com, chain.inertia, chain.gravity,
+                           self._track_acc, tau):
+            return False
+        self._q_d[:] = q_n
+        self._dq_d[:] = dq_n
+        self._ddq_d[:] = ddq_n
+        self.sim.hold_torques(tau)
+        self._tau_cmd_applied[:] = tau
+        self._g_q[:] = self._q
+        self._robot_state.invalidate()
+        return True
+
+    @property
+    def _chain(self):
+        """The model's compiled chain when the compiled cycle may run (numba present, no payload)."""
+        return getattr(self.model, "chain", None) if compiled.ENABLED else None
 
     def _impedance(self, q_n, dq_n, ddq_n):
         """Torque tracking the current desired state; the target then advances to (q_n, dq_n, ddq_n).

@@ -67,6 +67,7 @@ import pybullet_data
 
 from ..panda import limits
 from ..panda.kinematics import FLANGE_D
+from . import compiled, rigid_body
 from .franka_model import F_T_HAND, NO_LOAD, RigidLoad, make_transform
 from .hardware_interface import RobotModel
 from .native_output import quiet_native_output
@@ -119,6 +120,13 @@ def _vec7(name: str, value) -> np.ndarray:
     if arr.shape != (limits.NUM_JOINTS,):
         raise ValueError(f"{name} must have {limits.NUM_JOINTS} elements, got shape {np.shape(value)}")
     return arr
+
+
+def _f7(value) -> np.ndarray:
+    """A 7-vector as a contiguous float64 array (the compiled kernels' argument type); as is if it is one."""
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (7,) and value.flags.c_contiguous:
+        return value
+    return _vec7("vector", value).copy()
 
 
 def _rotation(quat) -> np.ndarray:
@@ -328,6 +336,7 @@ class PandaModel(RobotModel):
         self._id_fn = self._p.calculateInverseDynamics
         self._mass_fn = self._p.calculateMassMatrix
         self._jac_fn = self._p.calculateJacobian
+        self._chain = self._make_chain()
         # Each frame as (link carrying it, offset of its origin in that link's frame).
         self._frame_link: dict = {}
         self._frame_offset: dict = {}
@@ -342,6 +351,22 @@ class PandaModel(RobotModel):
         if fq and (fq[0] != q1 or fq[1] != q2):
             fq[0], fq[1] = float(q1), float(q2)
             self._q_set = None
+            if self._chain is not None:
+                self._chain.set_fingers(fq)
+
+    def _make_chain(self) -> Optional[rigid_body.ArmChain]:
+        """The compiled inverse dynamics' parameters, read from this client's arm (None without numba)."""
+        if not compiled.ENABLED:
+            return None
+        chain = rigid_body.chain_from_bullet(self._p, self._id, self._b.arm, (0.0, 0.0, GRAVITY))
+        chain.set_fingers(self._b.finger_q)
+        return chain
+
+    @property
+    def chain(self) -> Optional[rigid_body.ArmChain]:
+        """The compiled inverse dynamics' parameters when they give the whole model (numba present,
+        no payload correction needed), else None: then use :meth:`inverse_dynamics`."""
+        return None if self._payload.active else self._chain
 
     # -- helpers ---------------------------------------------------------------
     def _frame(self, frame: str) -> int:
@@ -392,6 +417,7 @@ class PandaModel(RobotModel):
         self._b = _Body(p, self._id)
         self._q_set = None
         self._payload = _apply_payload(p, self._id, self._b, load)
+        self._chain = self._make_chain()
 
     def _payload_torque(self, q: np.ndarray, gravity_scale: float = 1.0) -> np.ndarray:
         """Joint torques of the payload's gravity-moment correction, J_w^T m."""
@@ -431,11 +457,21 @@ class PandaModel(RobotModel):
 
     def mass(self, q) -> np.ndarray:
         q = _vec7("q", q)
+        if self._chain is not None:
+            return self._chain.mass_matrix(q)
         M = np.asarray(self._mass_fn(self._id, self._b.full(q)))
         return M[np.ix_(self._b.arm_dof, self._b.arm_dof)]
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
-        """M(q) ddq + C(q, dq) dq + g(q), fingers rigid (where :meth:`set_fingers` put them), payload included."""
+        """M(q) ddq + C(q, dq) dq + g(q), fingers rigid (where :meth:`set_fingers` put them), payload included.
+
+        Computed by the compiled kernel (:mod:`.rigid_body`, the same parameters as this client's
+        PyBullet body) where numba is present, else by PyBullet's calculateInverseDynamics."""
+        if self._chain is not None:
+            out = self._chain.inverse_dynamics(_f7(q), _f7(dq), _f7(ddq))
+            if self._payload.active:
+                out -= self._payload_torque(np.asarray(q, dtype=float))
+            return out
         tau = self._id_fn(self._id, self._b.full(q), self._b.full(dq, 0.0), self._b.full(ddq, 0.0))
         out = np.asarray(tau)[self._b.arm_dof]
         if self._payload.active:
@@ -457,12 +493,18 @@ class PandaModel(RobotModel):
         g = np.asarray(gravity_earth, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ValueError(f"gravity_earth must be 3 finite values, got {gravity_earth!r}")
-        self._p.setGravity(*g.tolist())
-        try:
-            tau = self._id_fn(self._id, self._b.full(q), self._zero9, self._zero9)
-        finally:
-            self._p.setGravity(0.0, 0.0, GRAVITY)
-        out = np.asarray(tau)[self._b.arm_dof]
+        if self._chain is not None:
+            zero = np.zeros(limits.NUM_JOINTS)
+            out = np.empty(limits.NUM_JOINTS)
+            c = self._chain
+            rigid_body.rnea(q.copy(), zero, zero, c.X_R, c.X_p, c.axis, c.body_link, c.mass, c.com, c.inertia, g, out)
+        else:
+            self._p.setGravity(*g.tolist())
+            try:
+                tau = self._id_fn(self._id, self._b.full(q), self._zero9, self._zero9)
+            finally:
+                self._p.setGravity(0.0, 0.0, GRAVITY)
+            out = np.asarray(tau)[self._b.arm_dof]
         if self._payload.active and g[2] != 0.0:
             # The correction moment is linear in gravity: only its z part exists (a horizontal
             # gravity would need the full vector; libfranka's gravity_earth is along z in practice).
@@ -695,6 +737,11 @@ class PandaBullet:
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (limits.NUM_JOINTS,) or not np.all(np.isfinite(tau)):
             raise ValueError(f"apply_torques: need 7 finite torques, got {tau!r}")
+        self._tau[:] = tau
+
+    def hold_torques(self, tau: np.ndarray) -> None:
+        """:meth:`apply_torques` for a torque already known to be 7 finite float64 values (the compiled
+        cycle checks them): copied without checking again."""
         self._tau[:] = tau
 
     def step(self) -> None:

@@ -1,0 +1,344 @@
+"""The compiled 1 kHz kernels (hardware/compiled.py) against what they replace: the recursive
+Newton-Euler inverse dynamics against PyBullet's own, the FCI sample against the numpy command
+processor, the joint-tracking cycle against FrankaSimHW's numpy path, and a whole motion with and
+without them.  Each comparison is exact where the kernel repeats the numpy arithmetic, and to
+rounding (1e-9) where it replaces PyBullet's."""
+
+import os
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from franka_robot_controller_pi.hardware import compiled, fci, franka_sim_hw, rigid_body
+from franka_robot_controller_pi.hardware.franka_model import RigidLoad
+from franka_robot_controller_pi.hardware.franka_sim_hw import FrankaSimHW, SimConfig
+from franka_robot_controller_pi.hardware.hardware_interface import (
+    POSITION_JOINT_INTERFACE,
+    ControllerInfo,
+    InterfaceResources,
+)
+from franka_robot_controller_pi.hardware.panda_bullet import GRAVITY, PandaModel
+from franka_robot_controller_pi.panda.limits import FCI_LIMITS, JOINT_NAMES, START_POSE
+
+DT = 1e-3
+
+
+def test_the_kernels_are_compiled_here():
+    """numba is a requirement: without it every comparison below would test Python against Python."""
+    if os.environ.get("FRANKA_PI_JIT") == "0":
+        assert not compiled.ENABLED
+    else:
+        assert compiled.ENABLED, "numba is missing (requirements.txt): the 1 kHz kernels run as Python"
+
+
+# -- inverse dynamics ------------------------------------------------------------------------------
+
+def _bullet_id(model, q, dq, ddq):
+    """PyBullet's calculateInverseDynamics on the model's client, the arm's 7 torques."""
+    b = model._b
+    tau = model._p.calculateInverseDynamics(model._id, b.full(q), b.full(dq, 0.0), b.full(ddq, 0.0))
+    return np.asarray(tau)[b.arm_dof]
+
+
+def _bullet_mass(model, q):
+    b = model._b
+    M = np.asarray(model._p.calculateMassMatrix(model._id, b.full(q)))
+    return M[np.ix_(b.arm_dof, b.arm_dof)]
+
+
+@pytest.fixture(scope="module")
+def model():
+    m = PandaModel()
+    yield m
+    m.close()
+
+
+def _states(seed, n):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        yield (rng.uniform(FCI_LIMITS.q_min, FCI_LIMITS.q_max), rng.uniform(-2.5, 2.5, 7),
+               rng.uniform(-15.0, 15.0, 7))
+
+
+def test_rnea_is_pybullets_inverse_dynamics(model):
+    chain = rigid_body.chain_from_bullet(model._p, model._id, model._b.arm, (0.0, 0.0, GRAVITY))
+    chain.set_fingers(model._b.finger_q)
+    for q, dq, ddq in _states(1, 200):
+        ref = _bullet_id(model, q, dq, ddq)
+        np.testing.assert_allclose(chain.inverse_dynamics(q, dq, ddq), ref, rtol=0, atol=1e-9)
+        # each term alone: gravity, velocity product, inertia
+        z = np.zeros(7)
+        np.testing.assert_allclose(chain.inverse_dynamics(q, z, z), _bullet_id(model, q, z, z), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(chain.mass_matrix(q), _bullet_mass(model, q), rtol=0, atol=1e-9)
+
+
+def test_the_python_kernel_is_the_same_function(model):
+    """The undecorated function (what runs without numba, and under mutation testing) gives the same."""
+    chain = rigid_body.chain_from_bullet(model._p, model._id, model._b.arm, (0.0, 0.0, GRAVITY))
+    chain.set_fingers(model._b.finger_q)
+    c = chain
+    for q, dq, ddq in _states(2, 20):
+        out = np.empty(7)
+        rigid_body._rnea(q, dq, ddq, c.X_R, c.X_p, c.axis, c.body_link, c.mass, c.com, c.inertia, c.gravity, out)
+        np.testing.assert_allclose(out, _bullet_id(model, q, dq, ddq), rtol=0, atol=1e-9)
+        M = np.empty((7, 7))
+        rigid_body._mass_matrix(q, c.X_R, c.X_p, c.axis, c.body_link, c.mass, c.com, c.inertia, M)
+        np.testing.assert_allclose(M, _bullet_mass(model, q), rtol=0, atol=1e-9)
+        assert np.array_equal(M, M.T)
+
+
+def test_fingers_move_the_model_as_in_pybullet():
+    m = PandaModel()
+    try:
+        for width in (0.0, 0.013, 0.04):
+            m.set_fingers(width, width)
+            for q, dq, ddq in _states(3, 10):
+                np.testing.assert_allclose(m.inverse_dynamics(q, dq, ddq), _bullet_id(m, q, dq, ddq), rtol=0, atol=1e-9)
+        # the fingers do change the torques (the test would pass on a kernel ignoring them otherwise)
+        q, dq, ddq = next(_states(4, 1))
+        m.set_fingers(0.0, 0.0)
+        closed = m.inverse_dynamics(q, dq, ddq)
+        m.set_fingers(0.04, 0.04)
+        assert np.abs(m.inverse_dynamics(q, dq, ddq) - closed).max() > 1e-4
+    finally:
+        m.close()
+
+
+def test_bare_flange_and_payload_match_pybullet():
+    bare = PandaModel(load_gripper=False)
+    try:
+        for q, dq, ddq in _states(5, 20):
+            np.testing.assert_allclose(bare.inverse_dynamics(q, dq, ddq), _bullet_id(bare, q, dq, ddq),
+                                       rtol=0, atol=1e-9)
+            np.testing.assert_allclose(bare.mass(q), _bullet_mass(bare, q), rtol=0, atol=1e-9)
+    finally:
+        bare.close()
+    m = PandaModel()
+    try:
+        load = RigidLoad(1.2, np.array([0.02, -0.01, 0.08]), np.diag([0.002, 0.003, 0.001]))
+        m.set_payload(load)
+        assert m.chain is None  # the payload's gravity-moment correction is not in the kernel
+        for q, dq, ddq in _states(6, 20):
+            ref = _bullet_id(m, q, dq, ddq) - m._payload_torque(q)
+            np.testing.assert_allclose(m.inverse_dynamics(q, dq, ddq), ref, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(m.mass(q), _bullet_mass(m, q), rtol=0, atol=1e-9)
+    finally:
+        m.close()
+
+
+def test_gravity_earth_scales_exactly(model):
+    q = next(_states(7, 1))[0]
+    g = model.gravity(q)
+    np.testing.assert_array_equal(model.gravity(q, gravity_earth=[0.0, 0.0, 2 * GRAVITY]), 2 * g)
+    np.testing.assert_array_equal(model.gravity(q, gravity_earth=[0.0, 0.0, 0.0]), np.zeros(7))
+    sideways = model.gravity(q, gravity_earth=[GRAVITY, 0.0, 0.0])
+    model._p.setGravity(GRAVITY, 0.0, 0.0)
+    try:
+        z = np.zeros(7)
+        np.testing.assert_allclose(sideways, _bullet_id(model, q, z, z), rtol=0, atol=1e-9)
+    finally:
+        model._p.setGravity(0.0, 0.0, GRAVITY)
+
+
+def test_chain_refuses_what_is_not_an_arm(model):
+    with pytest.raises(ValueError, match="7 arm joints"):
+        rigid_body.chain_from_bullet(model._p, model._id, model._b.arm[:6], (0.0, 0.0, GRAVITY))
+    with pytest.raises(ValueError, match="does not follow"):
+        arm = list(model._b.arm)
+        arm[3], arm[4] = arm[4], arm[3]
+        rigid_body.chain_from_bullet(model._p, model._id, arm, (0.0, 0.0, GRAVITY))
+    with pytest.raises(ValueError, match="not revolute"):
+        arm = list(model._b.arm)
+        arm[6] = model._b.fingers[0]
+        rigid_body.chain_from_bullet(model._p, model._id, arm, (0.0, 0.0, GRAVITY))
+
+
+# -- the FCI sample --------------------------------------------------------------------------------
+
+finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
+small = st.floats(-3.0, 3.0, allow_nan=False, allow_infinity=False)
+any_float = st.one_of(finite, st.sampled_from([np.nan, np.inf, -np.inf, 1e308, -1e308]))
+
+
+def _processors(rate_limiting, cutoff, q0, dq0):
+    a = fci.CommandProcessor(FCI_LIMITS, rate_limiting, cutoff)
+    b = fci.CommandProcessor(FCI_LIMITS, rate_limiting, cutoff)
+    for p in (a, b):
+        p.reset(q0, dq0)
+    return a, b
+
+
+def _sample(proc, velocity, cmd, enabled, monkeypatch):
+    monkeypatch.setattr(compiled, "ENABLED", enabled)
+    return (proc.process_velocity if velocity else proc.process_position)(cmd)
+
+
+@settings(max_examples=300, deadline=None)
+@given(velocity=st.booleans(), rate_limiting=st.booleans(), cutoff=st.sampled_from([100.0, 1000.0]),
+       q0=st.lists(st.floats(-2.5, 2.5), min_size=7, max_size=7),
+       dq0=st.lists(st.floats(-1.0, 1.0), min_size=7, max_size=7),
+       steps=st.lists(st.lists(st.one_of(small, any_float), min_size=7, max_size=7), min_size=1, max_size=6),
+       scale=st.sampled_from([1e-4, 1e-2, 1.0]))
+def test_compiled_sample_equals_the_numpy_processor(velocity, rate_limiting, cutoff, q0, dq0, steps, scale):
+    """Same committed state to the bit, the same violations, over a few cycles of arbitrary commands."""
+    # np.errstate: the numpy path warns of overflows (1e308 commands)
+    with np.errstate(all="ignore"), pytest.MonkeyPatch.context() as mp:
+        fast, ref = _processors(rate_limiting, cutoff, q0, dq0 if velocity else None)
+        for step in steps:
+            base = ref.dq_d if velocity else ref.q_d
+            cmd = np.asarray(base) + scale * np.asarray(step, dtype=float)
+            out_f = _sample(fast, velocity, cmd, True, mp)
+            out_r = _sample(ref, velocity, cmd, False, mp)
+            for a, b in zip(out_f, out_r):
+                np.testing.assert_array_equal(a, b)
+            np.testing.assert_array_equal(fast.dddq_d, ref.dddq_d)
+            assert [str(v) for v in fast.last_violations] == [str(v) for v in ref.last_violations]
+            assert not out_f[0].flags.writeable and not fast.dddq_d.flags.writeable
+            if ref.last_violations:
+                for p in (fast, ref):
+                    p.reset(q0)
+
+
+def test_compiled_sample_declines_what_the_checks_refuse():
+    """The kernel's answer alone (no numpy after it): False for non-finite commands and for a
+    sample past any limit, True (with the committed rows) for a fine one."""
+    proc = fci.CommandProcessor(FCI_LIMITS, False, 1000.0)
+    proc.reset(START_POSE)
+    c = proc._consts
+    out = np.empty((4, 7))
+    z = np.zeros(7)
+    ok = START_POSE + 1e-6
+    assert fci.joint_sample(ok, proc.q_d, z, z, False, 1.0, False, DT, c, out)
+    np.testing.assert_array_equal(out[0], ok)
+    np.testing.assert_array_equal(out[1], (ok - START_POSE) / DT)
+    for j in range(7):
+        for bad in (np.nan, np.inf):
+            cmd = ok.copy()
+            cmd[j] = bad
+            assert not fci.joint_sample(cmd, proc.q_d, z, z, False, 1.0, False, DT, c, out)
+        above = START_POSE.copy()
+        above[j] = FCI_LIMITS.q_max[j] + 1e-9
+        prev = above.copy()  # no motion, only the position beyond the limit
+        assert not fci.joint_sample(above, prev, z, z, False, 1.0, False, DT, c, out)
+        below = START_POSE.copy()
+        below[j] = FCI_LIMITS.q_min[j] - 1e-9
+        assert not fci.joint_sample(below, below.copy(), z, z, False, 1.0, False, DT, c, out)
+        for row, limit in ((1, FCI_LIMITS.dq_max), (2, FCI_LIMITS.ddq_max), (3, FCI_LIMITS.dddq_max)):
+            # velocity commands with one difference at 1.001 x its limit (the others 0), then at 0.99 x
+            for factor, expect in ((1.001, False), (0.99, True)):
+                x = limit[j] * factor
+                cmd, v_last, a_last = np.zeros(7), np.zeros(7), np.zeros(7)
+                if row == 1:  # a constant velocity
+                    cmd[j] = v_last[j] = x
+                elif row == 2:  # a constant acceleration
+                    cmd[j], a_last[j] = x * DT, x
+                else:  # a jerk from rest
+                    cmd[j] = x * DT * DT
+                got = fci.joint_sample(cmd, START_POSE, v_last, a_last, True, 1.0, False, DT, c, out)
+                assert got is expect, (j, row, factor)
+                if expect:
+                    assert abs(out[row, j] - x) <= 1e-9 * abs(x)
+
+
+# -- the joint-tracking cycle ----------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def hw():
+    h = FrankaSimHW(SimConfig())
+    # its own chain (hw._chain is None where the kernels are switched off, FRANKA_PI_JIT=0)
+    m = h.model
+    h.test_chain = rigid_body.chain_from_bullet(m._p, m._id, m._b.arm, (0.0, 0.0, GRAVITY))
+    h.test_chain.set_fingers(m._b.finger_q)
+    yield h
+    h.close()
+
+
+@settings(max_examples=150, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), feedforward=st.booleans(), edge=st.sampled_from(["none", "q", "dq", "stop"]))
+def test_compiled_tracking_equals_the_numpy_path(hw, seed, feedforward, edge):
+    """track_joint's verdict and torque against _check_stopping, fci.check_measured_state, _impedance and
+    the clamp, at random states near and beyond the limits."""
+    rng = np.random.default_rng(seed)
+    lim = hw.limits
+    q = rng.uniform(lim.q_min, lim.q_max)
+    dq = rng.uniform(-1.0, 1.0, 7)
+    q_d = q + rng.normal(0, 0.01, 7)
+    dq_d = dq + rng.normal(0, 0.05, 7)
+    q_n = q_d + rng.normal(0, 1e-3, 7)
+    dq_n = dq_d + rng.normal(0, 0.05, 7)
+    ddq_n = rng.normal(0, 5.0, 7)
+    j = int(rng.integers(7))
+    if edge == "q":
+        q[j] = lim.q_max[j] + rng.choice([-1e-9, 0.0, 1e-9])
+    elif edge == "dq":
+        dq[j] = -lim.dq_max[j] + rng.choice([-1e-9, 0.0, 1e-9])
+    elif edge == "stop":
+        q_n[j] = lim.q_max[j] - 0.05
+        dq_n[j] = 1.5 + rng.uniform(-0.5, 1.0)
+    measured_ok = not fci.check_measured_state(q, dq, lim)
+    ref_ok = not hw._check_stopping(q_n, dq_n) and measured_ok
+    # the kernel tests _check_stopping's upper bound of the braking distance only (a sample past it goes
+    # to the exact test in numpy)
+    ub = q_n + dq_n * np.abs(dq_n) * hw._half_inv_a
+    fast_ok = bool(((ub <= hw._q_hi) & (ub >= hw._q_lo)).all()) and measured_ok
+    assert ref_ok or not fast_ok  # the bound is sound
+    # numpy path: the impedance as FrankaSimHW computes it (state saved and restored around it)
+    saved = [a.copy() for a in (hw._q, hw._dq, hw._q_d, hw._dq_d, hw._ddq_d)]
+    ff = hw._feedforward
+    try:
+        hw._q[:], hw._dq[:], hw._q_d[:], hw._dq_d[:] = q, dq, q_d, dq_d
+        hw._feedforward = feedforward
+        tau_ref, _ = hw._impedance(q_n, dq_n, ddq_n)
+        tau_ref = np.clip(tau_ref, -hw._tau_max, hw._tau_max)
+    finally:
+        hw._feedforward = ff
+        for a, s in zip((hw._q, hw._dq, hw._q_d, hw._dq_d, hw._ddq_d), saved):
+            a[:] = s
+    c = hw.test_chain
+    acc, tau = np.zeros(7), np.zeros(7)
+    ok = franka_sim_hw.track_joint(q, dq, q_d, dq_d, q_n, dq_n, ddq_n, feedforward, hw._K, hw._D, hw._K_acc,
+                                   hw._D_acc, hw._track_consts, c.X_R, c.X_p, c.axis, c.body_link, c.mass, c.com,
+                                   c.inertia, c.gravity, acc, tau)
+    assert ok == fast_ok
+    if ok:
+        if compiled.ENABLED:  # the same kernel inside _impedance: the same bits
+            np.testing.assert_array_equal(tau, tau_ref)
+        else:  # _impedance on PyBullet's inverse dynamics
+            np.testing.assert_allclose(tau, tau_ref, rtol=0, atol=1e-9)
+
+
+def _run_motion(jit, monkeypatch, cycles=1500):
+    """A joint position motion (all joints, 0.3 rad over ~1 s) on a fresh arm; q per cycle."""
+    monkeypatch.setattr(compiled, "ENABLED", jit)
+    hw = FrankaSimHW(SimConfig())
+    try:
+        if not jit:
+            hw.model._chain = None  # the model as without numba: PyBullet's inverse dynamics
+        handles = [hw.get(POSITION_JOINT_INTERFACE).get_handle(n) for n in JOINT_NAMES]
+        hw.read(0.0, DT)
+        hw.do_switch([ControllerInfo("c", "test/c", [InterfaceResources(POSITION_JOINT_INTERFACE,
+                                                                         frozenset(JOINT_NAMES))])], [])
+        q0 = np.array([h.get_position() for h in handles])
+        out = []
+        for k in range(cycles):
+            hw.read(k * DT, DT)
+            s = min(1.0, k / 1000.0)
+            s = s * s * (3 - 2 * s)  # smooth step
+            for h, v in zip(handles, q0 + 0.3 * s):
+                h.set_command(v)
+            assert hw.write(k * DT, DT) == []
+            hw.step()
+            out.append(hw.robot_state.q.copy())
+        return np.array(out), hw.robot_state.tau_ext_hat_filtered.copy()
+    finally:
+        hw.close()
+
+
+def test_a_motion_is_the_same_with_and_without_the_kernels(monkeypatch):
+    q_fast, ext_fast = _run_motion(True, monkeypatch)
+    q_ref, ext_ref = _run_motion(False, monkeypatch)
+    assert np.abs(q_fast[-1] - q_fast[0]).min() > 0.25  # it moved
+    np.testing.assert_allclose(q_fast, q_ref, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ext_fast, ext_ref, rtol=0, atol=1e-6)
