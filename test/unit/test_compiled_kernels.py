@@ -342,3 +342,27 @@ def test_a_motion_is_the_same_with_and_without_the_kernels(monkeypatch):
     assert np.abs(q_fast[-1] - q_fast[0]).min() > 0.25  # it moved
     np.testing.assert_allclose(q_fast, q_ref, rtol=0, atol=1e-9)
     np.testing.assert_allclose(ext_fast, ext_ref, rtol=0, atol=1e-6)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_compiled_estimate_equals_the_numpy_path(hw, seed):
+    """estimate_residual against _estimate_external's numpy lines: ddq by difference, the residual
+    against the inverse dynamics at the step's start, the low pass."""
+    rng = np.random.default_rng(seed)
+    q_prev = rng.uniform(FCI_LIMITS.q_min, FCI_LIMITS.q_max)
+    dq_prev, dq = rng.uniform(-2, 2, 7), rng.uniform(-2, 2, 7)
+    tau = rng.uniform(-80, 80, 7)
+    value0 = rng.uniform(-5, 5, 7)
+    gain = float(rng.uniform(0.01, 1.0))
+    c = hw.test_chain
+    ddq, residual, value = np.empty(7), np.empty(7), value0.copy()
+    franka_sim_hw.estimate_residual(q_prev, dq_prev, dq, tau, DT, gain, c.X_R, c.X_p, c.axis, c.body_link, c.mass,
+                                    c.com, c.inertia, c.gravity, ddq, residual, value)
+    ddq_ref = (dq - dq_prev) / DT
+    residual_ref = tau - c.inverse_dynamics(q_prev, dq_prev, ddq_ref)
+    value_ref = value0 + gain * (residual_ref - value0)
+    np.testing.assert_array_equal(ddq, ddq_ref)
+    np.testing.assert_array_equal(residual, residual_ref)
+    np.testing.assert_array_equal(value, value_ref)
+    np.testing.assert_allclose(residual, tau - _bullet_id(hw.model, q_prev, dq_prev, ddq_ref), rtol=0, atol=1e-9)

@@ -28,7 +28,11 @@ ENABLED: bool = numba is not None and not numba.config.DISABLE_JIT
 
 
 def kernel(fn):
-    """``fn`` compiled (nopython, no GIL held while it runs, cached), or ``fn`` itself."""
+    """``fn`` compiled (nopython, cached), or ``fn`` itself.
+
+    The GIL stays held while a kernel runs (``nogil`` off): a kernel takes a few microseconds, and a
+    release would hand the GIL to the node's other threads at every call (measured in the node: the
+    loop thread then waited ~15 us per call for it back)."""
     if not ENABLED:
         return fn
-    return numba.njit(cache=True, nogil=True)(fn)
+    return numba.njit(cache=True, nogil=False)(fn)

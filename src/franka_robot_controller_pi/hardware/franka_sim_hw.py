@@ -527,6 +527,22 @@ def _track_joint(q, dq, q_d, dq_d, q_n, dq_n, ddq_n, feedforward, K, D, K_acc, D
 track_joint = compiled.kernel(_track_joint)
 
 
+def _estimate_residual(q_prev, dq_prev, dq, tau, dt, gain, X_R, X_p, axis, body_link, mass, com, inertia, gravity,
+                       ddq, residual, value):
+    """The external torque estimate's step, compiled: ddq = (dq - dq_prev) / dt, residual = tau minus the
+    inverse dynamics at the step's start (:func:`.rigid_body.rnea`), the low pass value += gain (residual -
+    value); the same operations in the same order as ``_estimate_external``'s numpy path."""
+    for i in range(7):
+        ddq[i] = (dq[i] - dq_prev[i]) / dt
+    rigid_body.rnea(q_prev, dq_prev, ddq, X_R, X_p, axis, body_link, mass, com, inertia, gravity, residual)
+    for i in range(7):
+        residual[i] = tau[i] - residual[i]
+        value[i] += gain * (residual[i] - value[i])
+
+
+estimate_residual = compiled.kernel(_estimate_residual)
+
+
 class FrankaSimHW(RobotHW):
     """The simulated Panda behind franka_hw's interfaces.  See the module docstring.
 
@@ -845,11 +861,18 @@ class FrankaSimHW(RobotHW):
         if steps == prev:
             return  # read twice without a step: nothing new
         if prev is not None and steps == prev + 1 and sim.teleports == self._prev_teleports:
-            np.subtract(self._dq, self._dq_prev, out=self._ddq_meas)
-            self._ddq_meas /= self.dt
-            np.subtract(tau, self.model.inverse_dynamics(self._q_prev, self._dq_prev, self._ddq_meas),
-                        out=self._residual)
-            self._tau_filter.update(self._residual)
+            c = self._chain
+            if c is not None:
+                f = self._tau_filter
+                estimate_residual(self._q_prev, self._dq_prev, self._dq, tau, self.dt, f.gain, c.X_R, c.X_p, c.axis,
+                                  c.body_link, c.mass, c.com, c.inertia, c.gravity, self._ddq_meas, self._residual,
+                                  f.value)
+            else:
+                np.subtract(self._dq, self._dq_prev, out=self._ddq_meas)
+                self._ddq_meas /= self.dt
+                np.subtract(tau, self.model.inverse_dynamics(self._q_prev, self._dq_prev, self._ddq_meas),
+                            out=self._residual)
+                self._tau_filter.update(self._residual)
         self._prev_steps = steps
         self._prev_teleports = sim.teleports
         self._q_prev[:] = self._q

@@ -52,7 +52,9 @@ import math
 import sys
 import threading
 import time as _time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Optional
 
 from .clocks import RealTimeClock, SimTimeClock
 from .loop_stats import GcWatch, LoopStats, encode, process_summary
@@ -388,6 +390,65 @@ def refuse_second_instance(argv) -> list:
     return check_master(resolved_node_name("franka_control", list(argv), dict(os.environ))) or []
 
 
+class ClockRelay:
+    """Publishes the simulated time from a thread of its own, at most ``rate`` messages per wall second.
+
+    The loop hands it the newest time (:meth:`offer`, a few attribute writes, and an Event set at most
+    ``rate`` times a second); the thread publishes the newest time offered.  rospy's
+    ``Publisher.publish`` yields the interpreter on every call (``time.sleep(0)`` in its queued
+    connection): called in the loop's thread, it let every other thread of the node run in the
+    middle of the loop, 100 times a wall second."""
+
+    def __init__(self, publish: Callable, rate: float, make_message: Callable):
+        if not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f"clock rate must be a finite number > 0, got {rate!r}")
+        self._publish = publish
+        self._make = make_message
+        self._period = 1.0 / rate
+        self._last_wall = -math.inf
+        self._t: Optional[float] = None
+        self._event = threading.Event()
+        self._stopping = False
+        self.published = 0
+        self._thread = threading.Thread(target=self._run, name="clock_relay", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def offer(self, t: float, wall_now: float) -> bool:
+        """The loop's time ``t`` at wall time ``wall_now``; True when it goes out (the rate allows it)."""
+        if wall_now - self._last_wall < self._period:
+            return False
+        self._last_wall = wall_now
+        self._t = t
+        self._event.set()
+        return True
+
+    def _run(self) -> None:
+        last = None
+        while True:
+            self._event.wait()
+            self._event.clear()
+            t = self._t
+            if t is not None and t != last:
+                last = t
+                try:
+                    self._publish(self._make(t))
+                    self.published += 1
+                except Exception as exc:  # noqa: BLE001 - a closed publisher at shutdown
+                    if not self._stopping:
+                        log.warning("franka_control: /clock not published: %s", exc)
+            if self._stopping:
+                return
+
+    def stop(self, timeout: float = 1.0) -> None:
+        """Publish what was offered last, then end the thread."""
+        self._stopping = True
+        self._event.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+
+
 def main(argv=None) -> int:
     import rospy
     from rosgraph_msgs.msg import Clock
@@ -511,9 +572,11 @@ def main(argv=None) -> int:
                                           cfg.stats_period or 1.0, master_watch, realtime_tid),
                      name="loop_stats", daemon=True).start()
 
-    clock_msg = Clock()
-    last_clock_wall = 0.0
-    clock_period = 1.0 / cfg.clock_rate
+    relay = None
+    if clock_pub is not None:
+        relay = ClockRelay(clock_pub.publish, cfg.clock_rate, lambda t: Clock(clock=rospy.Time.from_sec(t)))
+        relay.start()
+    offer = relay.offer if relay is not None else None
     # Everything built so far lives as long as the node: move it out of the garbage collector's
     # reach.  A full collection over it takes 30-50 ms, and a flood of messages (whose
     # deserialisation allocates) triggers one every few seconds: in real time that is 30-50 lost
@@ -527,17 +590,15 @@ def main(argv=None) -> int:
             loop.cycle(t, period, missed)
             if scene_tf is not None:
                 scene_tf.maybe_sample(t)
-            if clock_pub is not None:
-                now = _time.perf_counter()
+            if offer is not None:
                 # /clock at most clock_rate times per wall second: every subscriber (each node on
                 # sim time) wakes up for each message, and at 1 kHz that costs more CPU than the
-                # simulation itself.
-                if now - last_clock_wall >= clock_period:
-                    last_clock_wall = now
-                    clock_msg.clock = rospy.Time.from_sec(t)
-                    clock_pub.publish(clock_msg)
+                # simulation itself.  Published by the relay's thread, not this one.
+                offer(t, _time.perf_counter())
     finally:
         loop.stopped.set()
+        if relay is not None:
+            relay.stop()
         if scene_tf is not None:
             scene_tf.shutdown()
         if gripper is not None:
