@@ -56,7 +56,7 @@ class Module:
 
 
 MODULES = {
-    "fci": Module("hardware/fci.py", ("test_fci.py",)),
+    "fci": Module("hardware/fci.py", ("test_fci.py", "test_compiled_kernels.py")),
     "motion": Module("controllers/motion.py", ("test_motion.py", "test_controllers.py")),
     "controller_manager": Module(
         "control/controller_manager.py", ("test_controller_manager.py", "test_controllers.py")
@@ -72,8 +72,9 @@ MODULES = {
     ),
     "franka_sim_hw": Module(
         "hardware/franka_sim_hw.py",
-        ("test_franka_sim_hw.py",),
+        ("test_franka_sim_hw.py", "test_compiled_kernels.py"),
         functions=(
+            "_track_joint", "_estimate_residual", "FrankaSimHW._track_compiled", "FrankaSimHW._estimate_external",
             "braking_distance", "FrankaSimHW.write", "FrankaSimHW._hold_cycle", "FrankaSimHW._check_stopping",
             "FrankaSimHW._limit_torque_rate", "FrankaSimHW._apply", "FrankaSimHW._start_hold",
             "FrankaSimHW._reflex", "FrankaSimHW.clear_errors", "FrankaSimHW._resync", "FrankaSimHW.is_moving",
@@ -81,7 +82,12 @@ MODULES = {
             "FrankaSimHW.hold_position", "FrankaSimHW._update_mode", "FrankaSimHW._impedance",
         ),
         note="the safety paths only: writing a command, reflexes, holding and braking, the stopping check, "
-        "torque-rate limiting and clamping, mode switching, the moving check, error recovery",
+        "torque-rate limiting and clamping, mode switching, the moving check, error recovery; and the compiled "
+        "tracking cycle and external-torque step (run as Python, FRANKA_PI_JIT=0)",
+    ),
+    "rigid_body": Module(
+        "hardware/rigid_body.py", ("test_compiled_kernels.py",),
+        note="the arm's inverse dynamics kernel and its parameters from PyBullet (run as Python, FRANKA_PI_JIT=0)",
     ),
 }
 
@@ -410,7 +416,10 @@ def _no_mutate_log_calls(path: str) -> None:
 
 
 def mutmut(work: str, *args: str, capture: bool = False) -> subprocess.CompletedProcess:
+    # FRANKA_PI_JIT=0: the compiled kernels run as the Python functions they are, so that mutmut's
+    # trampolines reach their mutants, and the numpy paths beside them run on every cycle as before.
     return subprocess.run([sys.executable, "-m", "mutmut", *args], cwd=work, text=True,
+                          env=dict(os.environ, FRANKA_PI_JIT="0"),
                           stdout=subprocess.PIPE if capture else None, stderr=subprocess.STDOUT if capture else None)
 
 

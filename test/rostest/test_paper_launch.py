@@ -22,7 +22,9 @@ class PaperLaunchTest(unittest.TestCase):
         running = {}
         while time.monotonic() < end:
             running = {c.name: c.state for c in lister().controller}
-            if running.get("joint_position_controller_pi") == "running":
+            # two spawners start them, in either order: wait for both
+            if (running.get("joint_position_controller_pi") == "running"
+                    and running.get("franka_state_controller") == "running"):
                 break
             time.sleep(0.1)
         self.assertEqual(running.get("joint_position_controller_pi"), "running", running)

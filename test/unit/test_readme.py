@@ -162,6 +162,13 @@ class Checker:
         assert not missing, f"make: no target {sorted(missing)}"
 
     def _python3(self, args, found):
+        if args and args[0].endswith(".py"):  # one of the repository's scripts: it runs here
+            path = _vpath(args[0], self.cwd)
+            assert os.path.isfile(path), f"python3 {args[0]}: no such file"
+            res = subprocess.run([sys.executable, path, *args[1:]], capture_output=True, text=True, timeout=300,
+                                 env=dict(os.environ, PATH=self.path))
+            assert res.returncode == 0, f"python3 {args[0]}: exit {res.returncode}: {res.stdout}{res.stderr}"
+            return
         assert args[:4] == ["-m", "pip", "install", "-r"], args
         assert os.path.isfile(_vpath(args[4], self.cwd)), f"pip install -r {args[4]}: no such file"
 
