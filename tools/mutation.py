@@ -87,7 +87,10 @@ MODULES = {
     ),
     "rigid_body": Module(
         "hardware/rigid_body.py", ("test_compiled_kernels.py",),
-        note="the arm's inverse dynamics kernel and its parameters from PyBullet (run as Python, FRANKA_PI_JIT=0)",
+        deselect=("test_compiled_kernels.py::test_a_motion_is_the_same_with_and_without_the_kernels",),
+        note="the arm's inverse dynamics kernel and its parameters from PyBullet (run as Python, FRANKA_PI_JIT=0), "
+        "against test_compiled_kernels.py without its 3000-cycle motion (the direct comparisons with PyBullet "
+        "reach every line)",
     ),
 }
 

@@ -91,42 +91,59 @@ def sim_rig(clock):
         hw.close()
 
 
-def bench_cycle(cycles: int) -> dict:
-    """Cycle cost split into read / update / write / step, trapezoid controller moving."""
+BLOCK = 500  # cycles per block when the cycle and the bare engine alternate
+
+
+def bench_cycle(cycles: int) -> tuple:
+    """Cycle cost split into read / update / write / step, trapezoid controller moving, and the bare
+    engine's step (:func:`bare_engine`) on a second arm, in alternating blocks of :data:`BLOCK` cycles:
+    both see the same machine load (measured one after the other, a mutation run starting or
+    stopping between them moved the ratio by 2x).  Returns (cycle figures, bare engine figures)."""
     clock = SimTimeClock(1e-3, 0.0)
-    with sim_rig(clock) as (hw, cm, nh, loop):
+    with sim_rig(clock) as (hw, cm, nh, loop), bare_engine() as bare_step:
         goal = [0.5, -0.6, 0.3, -2.0, 0.4, 1.8, 0.5]
         nh.publish("/franka_robot/teleop_cmd", _joint_state(JOINT_NAMES, goal, [0.5] * 7))
         parts = {"read": [], "update": [], "write": [], "step": [], "cycle": []}
+        bare = []
         pc = time.perf_counter
-        wall0 = pc()
-        for _ in range(cycles):
-            t, period = clock.next()
-            loop.time = t
-            a = pc()
-            hw.read(t, period)
-            b = pc()
-            cm.update(t, period)
-            c = pc()
-            hw.write(t, period)
-            d = pc()
-            hw.step()
-            e = pc()
-            parts["read"].append(b - a)
-            parts["update"].append(c - b)
-            parts["write"].append(d - c)
-            parts["step"].append(e - d)
-            parts["cycle"].append(e - a)
-        wall = pc() - wall0
+        wall = 0.0
+        done = 0
+        while done < cycles:
+            n = min(BLOCK, cycles - done)
+            w0 = pc()
+            for _ in range(n):
+                t, period = clock.next()
+                loop.time = t
+                a = pc()
+                hw.read(t, period)
+                b = pc()
+                cm.update(t, period)
+                c = pc()
+                hw.write(t, period)
+                d = pc()
+                hw.step()
+                e = pc()
+                parts["read"].append(b - a)
+                parts["update"].append(c - b)
+                parts["write"].append(d - c)
+                parts["step"].append(e - d)
+                parts["cycle"].append(e - a)
+            wall += pc() - w0
+            for _ in range(n):
+                a = pc()
+                bare_step()
+                bare.append(pc() - a)
+            done += n
         out = {k: percentiles(np.array(v) * 1e6) for k, v in parts.items()}
         out["speed"] = (cycles * 1e-3) / wall
         out["reflexes"] = loop.reflex_count
-        return out
+        return out, percentiles(np.array(bare) * 1e6)
 
 
-def bench_bare_engine(cycles: int) -> dict:
-    """The engine's own limit, side by side with the cycle: PyBullet stepping the Panda (hand on,
-    no scene) under torque control and reading its joints, nothing else, µs per step."""
+@contextlib.contextmanager
+def bare_engine():
+    """The engine's own limit: PyBullet stepping the Panda (hand on, no scene) under a constant torque
+    control (gravity at the start pose) and reading its joints, nothing else; yields the step function."""
     from ..hardware.franka_sim_hw import FrankaSimHW, load_sim_config
 
     hw = FrankaSimHW(load_sim_config())
@@ -134,17 +151,27 @@ def bench_bare_engine(cycles: int) -> dict:
         sim = hw.sim
         q, dq = np.zeros(7), np.zeros(7)
         tau = sim.model.gravity(np.array(hw.robot_state.q)) if hasattr(sim, "model") else np.zeros(7)
+
+        def step():
+            sim.read_into(q, dq)
+            sim.apply_torques(tau)
+            sim.step()
+
+        yield step
+    finally:
+        hw.close()
+
+
+def bench_bare_engine(cycles: int) -> dict:
+    """The bare engine alone, µs per step (see :func:`bare_engine`)."""
+    with bare_engine() as step:
         pc = time.perf_counter
         samples = []
         for _ in range(cycles):
             a = pc()
-            sim.read_into(q, dq)
-            sim.apply_torques(tau)
-            sim.step()
+            step()
             samples.append(pc() - a)
         return percentiles(np.array(samples) * 1e6)
-    finally:
-        hw.close()
 
 
 def bench_hand(cycles: int) -> dict:
@@ -678,7 +705,8 @@ def report(res: dict, args) -> str:
         f"| speed relative to real time, the franka_control node (speed:=0, /clock published, "
         f"state controller and trapezoid moving 7 joints; {res['node']['wall']:.0f} s) | "
         f"{res['node']['speed']:.2f}x | ≥ 15x |",
-        *([f"| bare engine (PyBullet step + joint read under torque control, same run), median µs | "
+        *([f"| bare engine (PyBullet step + joint read under torque control, in blocks alternating with the "
+           f"cycle's), median µs | "
            f"{res['bare']['median']:.1f} | |",
            f"| cycle median / bare engine median | {c['cycle']['median'] / res['bare']['median']:.2f}x | ≤ 2.5x |"]
           if "bare" in res else []),
@@ -805,8 +833,7 @@ def main(argv=None) -> int:
         return 0
     res = {}
     print("bench: cycle cost and simulated-time speed ...", flush=True)
-    res["cycle"] = bench_cycle(args.cycles)
-    res["bare"] = bench_bare_engine(args.cycles)
+    res["cycle"], res["bare"] = bench_cycle(args.cycles)
     print("bench: the Franka Hand's share of the cycle ...", flush=True)
     res["hand"] = bench_hand(args.cycles)
     print("bench: the franka_control node in simulated time ...", flush=True)
