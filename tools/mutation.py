@@ -55,8 +55,11 @@ class Module:
     deselect: tuple = ()  # test ids left out: they time the wall clock, which mutmut's trampolines slow down
 
 
+#: Compiles the kernels with numba in a process of its own: mutmut's trampolines do not compile.
+_COMPILES = "test_compiled_kernels.py::test_each_kernel_is_compiled_for_one_argument_type_only"
+
 MODULES = {
-    "fci": Module("hardware/fci.py", ("test_fci.py", "test_compiled_kernels.py")),
+    "fci": Module("hardware/fci.py", ("test_fci.py", "test_compiled_kernels.py"), deselect=(_COMPILES,)),
     "motion": Module("controllers/motion.py", ("test_motion.py", "test_controllers.py")),
     "controller_manager": Module(
         "control/controller_manager.py", ("test_controller_manager.py", "test_controllers.py")
@@ -81,13 +84,14 @@ MODULES = {
             "FrankaSimHW._moving_message", "FrankaSimHW.prepare_switch", "FrankaSimHW.do_switch",
             "FrankaSimHW.hold_position", "FrankaSimHW._update_mode", "FrankaSimHW._impedance",
         ),
+        deselect=(_COMPILES,),
         note="the safety paths only: writing a command, reflexes, holding and braking, the stopping check, "
         "torque-rate limiting and clamping, mode switching, the moving check, error recovery; and the compiled "
         "tracking cycle and external-torque step (run as Python, FRANKA_PI_JIT=0)",
     ),
     "rigid_body": Module(
         "hardware/rigid_body.py", ("test_compiled_kernels.py",),
-        deselect=("test_compiled_kernels.py::test_a_motion_is_the_same_with_and_without_the_kernels",),
+        deselect=("test_compiled_kernels.py::test_a_motion_is_the_same_with_and_without_the_kernels", _COMPILES),
         note="the arm's inverse dynamics kernel and its parameters from PyBullet (run as Python, FRANKA_PI_JIT=0), "
         "against test_compiled_kernels.py without its 3000-cycle motion (the direct comparisons with PyBullet "
         "reach every line)",

@@ -366,3 +366,63 @@ def test_compiled_estimate_equals_the_numpy_path(hw, seed):
     np.testing.assert_array_equal(residual, residual_ref)
     np.testing.assert_array_equal(value, value_ref)
     np.testing.assert_allclose(residual, tau - _bullet_id(hw.model, q_prev, dq_prev, ddq_ref), rtol=0, atol=1e-9)
+
+
+_ONE_SIGNATURE = r"""
+import numpy as np
+from franka_robot_controller_pi.hardware import compiled, fci, franka_sim_hw, rigid_body
+from franka_robot_controller_pi.hardware.franka_sim_hw import FrankaSimHW, SimConfig
+from franka_robot_controller_pi.hardware.hardware_interface import (
+    POSITION_JOINT_INTERFACE, VELOCITY_JOINT_INTERFACE, ControllerInfo, InterfaceResources)
+from franka_robot_controller_pi.panda.limits import JOINT_NAMES
+assert compiled.ENABLED
+hw = FrankaSimHW(SimConfig())
+k = 0
+def run(iface, cycles, value):
+    global k
+    handles = [hw.get(iface).get_handle(n) for n in JOINT_NAMES]
+    hw.read(k * 1e-3, 1e-3)
+    info = ControllerInfo("c", "t/c", [InterfaceResources(iface, frozenset(JOINT_NAMES))])
+    hw.do_switch([info], [])
+    q0 = [h.get_position() for h in handles]
+    for i in range(cycles):
+        hw.read(k * 1e-3, 1e-3)
+        for h, q in zip(handles, q0):
+            h.set_command(value(q, i))
+        assert hw.write(k * 1e-3, 1e-3) == []
+        hw.step()
+        k += 1
+    hw.do_switch([], [info])
+    for _ in range(300):  # come to rest
+        hw.read(k * 1e-3, 1e-3); hw.write(k * 1e-3, 1e-3); hw.step(); k += 1
+run(POSITION_JOINT_INTERFACE, 300, lambda q, i: q + 1e-4 * i)
+hw.set_joint_impedance([500.0] * 7)
+run(POSITION_JOINT_INTERFACE, 300, lambda q, i: q - 1e-4 * i)
+run(VELOCITY_JOINT_INTERFACE, 300, lambda q, i: 0.05)
+rs = hw.robot_state
+ro = np.array(rs.q)
+ro.setflags(write=False)
+for q in (rs.q, list(rs.q), ro, np.asfortranarray(np.array([rs.q]))[0]):
+    hw.model.inverse_dynamics(q, rs.dq, rs.dq)
+    hw.model.mass(q)
+    hw.model.gravity(q)
+    hw.model.coriolis(q, rs.dq)
+for kern in (fci.joint_sample, franka_sim_hw.track_joint, franka_sim_hw.estimate_residual, rigid_body.rnea,
+             rigid_body.mass_matrix):
+    print(kern.py_func.__name__, len(kern.signatures))
+"""
+
+
+def test_each_kernel_is_compiled_for_one_argument_type_only():
+    """In a process of its own, as the node: motions in position and velocity mode, new joint gains,
+    the model called with read-only arrays and lists: each kernel saw one argument type, so numba
+    never compiles in the loop (a compilation is a second's stall) after the first cycle."""
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-c", _ONE_SIGNATURE], capture_output=True, text=True, timeout=300,
+                         env=dict(os.environ, FRANKA_PI_JIT="1"))
+    assert res.returncode == 0, res.stdout + res.stderr
+    counts = dict(line.split() for line in res.stdout.splitlines() if line.strip())
+    assert counts == {"_joint_sample": "1", "_track_joint": "1", "_estimate_residual": "1", "_rnea": "1",
+                      "_mass_matrix": "1"}, counts

@@ -1241,6 +1241,9 @@ class FrankaSimHW(RobotHW):
         D = joint_damping(K, self._K_ref, self._D_ref)
         m_eff = 1.0 / np.diag(np.linalg.inv(self.model.mass(self._q)))
         K, D = stable_joint_gains(K, D, m_eff, self.dt, JOINT_NAMES)
+        # fresh writable float arrays: the compiled cycle takes them, and one array type only (a new
+        # type would make numba compile the kernel again, a second's stall in the loop)
+        K, D = np.array(K, dtype=float), np.array(D, dtype=float)
         self._K, self._D = K, D
         self._K_acc, self._D_acc = K / self._inertia0, D / self._inertia0  # the computed-torque feedback
 

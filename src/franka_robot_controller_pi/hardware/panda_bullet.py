@@ -122,13 +122,6 @@ def _vec7(name: str, value) -> np.ndarray:
     return arr
 
 
-def _f7(value) -> np.ndarray:
-    """A 7-vector as a contiguous float64 array (the compiled kernels' argument type); as is if it is one."""
-    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (7,) and value.flags.c_contiguous:
-        return value
-    return _vec7("vector", value).copy()
-
-
 def _rotation(quat) -> np.ndarray:
     """3x3 rotation matrix of an (x, y, z, w) quaternion."""
     x, y, z, w = quat
@@ -468,7 +461,7 @@ class PandaModel(RobotModel):
         Computed by the compiled kernel (:mod:`.rigid_body`, the same parameters as this client's
         PyBullet body) where numba is present, else by PyBullet's calculateInverseDynamics."""
         if self._chain is not None:
-            out = self._chain.inverse_dynamics(_f7(q), _f7(dq), _f7(ddq))
+            out = self._chain.inverse_dynamics(q, dq, ddq)
             if self._payload.active:
                 out -= self._payload_torque(np.asarray(q, dtype=float))
             return out

@@ -84,17 +84,31 @@ class ArmChain:
         for b, c0, a, x in zip(self.finger_body, self.finger_com0, self.finger_axis, positions):
             self.com[b] = c0 + a * float(x)
 
-    def inverse_dynamics(self, q, dq, ddq, out=None) -> np.ndarray:
-        """M(q) ddq + C(q, dq) dq + g(q) (float64 arrays of 7; ``out`` a 7-array to fill)."""
-        out = np.empty(NUM_JOINTS) if out is None else out
-        rnea(q, dq, ddq, self.X_R, self.X_p, self.axis, self.body_link, self.mass, self.com, self.inertia,
-             self.gravity, out)
+    def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
+        """M(q) ddq + C(q, dq) dq + g(q) for three 7-vectors (a new array)."""
+        out = np.empty(NUM_JOINTS)
+        rnea(_arg(q), _arg(dq), _arg(ddq), self.X_R, self.X_p, self.axis, self.body_link, self.mass, self.com,
+             self.inertia, self.gravity, out)
         return out
 
     def mass_matrix(self, q) -> np.ndarray:
         M = np.empty((NUM_JOINTS, NUM_JOINTS))
-        mass_matrix(q, self.X_R, self.X_p, self.axis, self.body_link, self.mass, self.com, self.inertia, M)
+        mass_matrix(_arg(q), self.X_R, self.X_p, self.axis, self.body_link, self.mass, self.com, self.inertia, M)
         return M
+
+
+def _arg(value) -> np.ndarray:
+    """A 7-vector as the kernels take it: a writable, contiguous float64 array (as is if it is one).
+
+    Always the same array type: numba compiles a kernel again for each new argument type (a read-only
+    array is one), and a compilation takes a second, which must not happen in the 1 kHz loop."""
+    if (type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (NUM_JOINTS,)
+            and value.flags.c_contiguous and value.flags.writeable):
+        return value
+    arr = np.array(value, dtype=float).reshape(-1)
+    if arr.shape != (NUM_JOINTS,):
+        raise ValueError(f"need {NUM_JOINTS} values, got shape {np.shape(value)}")
+    return arr
 
 
 def chain_from_bullet(client, body: int, arm_joints, gravity) -> ArmChain:
@@ -150,8 +164,7 @@ def chain_from_bullet(client, body: int, arm_joints, gravity) -> ArmChain:
         jtype = info[j][2]
         T = L_T_link[p] @ com_in_link(p) @ parent_com_T_joint(j)
         if jtype == 1:  # prismatic: at position 0 here; its bodies move along the axis
-            x = client.getJointState(body, j)[0]
-            prismatic_of[j] = (T[:3, :3] @ np.asarray(info[j][13], dtype=float), x)
+            prismatic_of[j] = T[:3, :3] @ np.asarray(info[j][13], dtype=float)
         elif jtype != 4:  # JOINT_FIXED
             raise ValueError(f"joint {info[j][1].decode()}: only fixed and prismatic joints may hang from the arm")
         carrier[j], L_T_link[j] = carrier[p], T
@@ -169,10 +182,9 @@ def chain_from_bullet(client, body: int, arm_joints, gravity) -> ArmChain:
         com.append(T[:3, 3].copy())
         inertia.append(R @ np.diag(np.asarray(dyn[j][2], dtype=float)) @ R.T)
         if j in prismatic_of:
-            a, _ = prismatic_of[j]
             finger_body.append(len(mass) - 1)
             finger_com0.append(T[:3, 3].copy())
-            finger_axis.append(a)
+            finger_axis.append(prismatic_of[j])
     chain = ArmChain([T[:3, :3] for T in X], [T[:3, 3] for T in X], axis, body_link, mass, com, inertia,
                      gravity, finger_body, finger_com0, finger_axis)
     return chain
@@ -322,16 +334,3 @@ _rnea_k = kernel(_rnea)
 rnea = _rnea_k
 mass_matrix = kernel(_mass_matrix)
 
-
-def warm_up() -> None:
-    """Compile (or load from the cache) every kernel of this module once."""
-    z = np.zeros(7)
-    R = np.tile(np.eye(3), (7, 1, 1))
-    p = np.zeros((7, 3))
-    ax = np.tile(np.array([0.0, 0.0, 1.0]), (7, 1))
-    bl = np.arange(7, dtype=np.int64)
-    m = np.ones(7)
-    I = np.tile(np.eye(3), (7, 1, 1))
-    out = np.empty(7)
-    rnea(z, z, z, R, p, ax, bl, m, p, I, np.zeros(3), out)
-    mass_matrix(z, R, p, ax, bl, m, p, I, np.empty((7, 7)))
