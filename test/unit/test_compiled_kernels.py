@@ -426,3 +426,37 @@ def test_each_kernel_is_compiled_for_one_argument_type_only():
     counts = dict(line.split() for line in res.stdout.splitlines() if line.strip())
     assert counts == {"_joint_sample": "1", "_track_joint": "1", "_estimate_residual": "1", "_rnea": "1",
                       "_mass_matrix": "1"}, counts
+
+
+def test_chain_parameters_are_checked_and_copied(model):
+    c = rigid_body.chain_from_bullet(model._p, model._id, model._b.arm, (0.0, 0.0, GRAVITY))
+    good = dict(X_R=c.X_R, X_p=c.X_p, axis=c.axis, body_link=c.body_link, mass=c.mass, com=c.com, inertia=c.inertia,
+                gravity=c.gravity)
+    copy = rigid_body.ArmChain(**good)
+    assert copy.X_R is not c.X_R and np.array_equal(copy.X_R, c.X_R) and copy.body_link.dtype == np.int64
+    q = np.full(7, 0.3)
+    np.testing.assert_array_equal(copy.inverse_dynamics(q, q, q), c.inverse_dynamics(q, q, q))
+    n = len(c.mass)
+    bad = {
+        "X_R": c.X_R[:6], "X_p": np.zeros((7, 2)), "axis": np.zeros((6, 3)), "mass": c.mass[:-1],
+        "com": np.zeros((n, 2)), "inertia": np.zeros((n, 3)), "gravity": [0.0, -9.81],
+    }
+    for name, value in bad.items():
+        # a shorter mass list means fewer bodies: the first parameter that no longer fits is named
+        with pytest.raises(ValueError, match=f"ArmChain: {name}" if name != "mass" else "ArmChain: com"):
+            rigid_body.ArmChain(**(good | {name: value}))
+    nan = c.X_p.copy()
+    nan[2, 1] = np.nan
+    with pytest.raises(ValueError, match="X_p must be .* got non-finite values"):
+        rigid_body.ArmChain(**(good | {"X_p": nan}))
+    for links in (np.full(n, 7), np.full(n, -1), np.zeros(n - 1, dtype=int), np.zeros(n)):
+        with pytest.raises(ValueError, match="body_link"):
+            rigid_body.ArmChain(**(good | {"body_link": links}))
+    with pytest.raises(ValueError, match="finger_body"):
+        rigid_body.ArmChain(**good, finger_body=[n], finger_com0=[np.zeros(3)], finger_axis=[np.zeros(3)])
+    with pytest.raises(ValueError, match="finger_body"):
+        rigid_body.ArmChain(**good, finger_body=[0, 1], finger_com0=[np.zeros(3)], finger_axis=[np.zeros(3)])
+    with pytest.raises(ValueError, match="need 7 values"):
+        c.inverse_dynamics(np.zeros(6), q, q)
+    with pytest.raises(ValueError, match="need 7 values"):
+        c.mass_matrix(np.zeros(8))

@@ -56,28 +56,24 @@ class ArmChain:
 
     def __init__(self, X_R, X_p, axis, body_link, mass, com, inertia, gravity,
                  finger_body=(), finger_com0=(), finger_axis=()):
-        f = np.ascontiguousarray
-        self.X_R = f(X_R, dtype=float)
-        self.X_p = f(X_p, dtype=float)
-        self.axis = f(axis, dtype=float)
-        self.body_link = f(body_link, dtype=np.int64)
-        self.mass = f(mass, dtype=float)
-        self.com = f(com, dtype=float)
-        self.inertia = f(inertia, dtype=float)
-        self.gravity = f(gravity, dtype=float)
-        self.no_gravity = np.zeros(3)
+        n = len(mass)
+        self.X_R = _param("X_R", X_R, (NUM_JOINTS, 3, 3))
+        self.X_p = _param("X_p", X_p, (NUM_JOINTS, 3))
+        self.axis = _param("axis", axis, (NUM_JOINTS, 3))
+        self.mass = _param("mass", mass, (n,))
+        self.com = _param("com", com, (n, 3))
+        self.inertia = _param("inertia", inertia, (n, 3, 3))
+        self.gravity = _param("gravity", gravity, (3,))
+        links = np.array(body_link)
+        if links.shape != (n,) or links.dtype.kind not in "iu" or not np.all((links >= 0) & (links < NUM_JOINTS)):
+            raise ValueError(f"ArmChain: body_link must give each of the {n} bodies an arm link 0..6: {body_link!r}")
+        self.body_link = links.astype(np.int64)
         self.finger_body = [int(b) for b in finger_body]
-        self.finger_com0 = [np.asarray(c, dtype=float) for c in finger_com0]
-        self.finger_axis = [np.asarray(a, dtype=float) for a in finger_axis]
-        if (self.X_R.shape != (NUM_JOINTS, 3, 3) or self.X_p.shape != (NUM_JOINTS, 3)
-                or self.axis.shape != (NUM_JOINTS, 3)):
-            raise ValueError("ArmChain: X_R must be (7, 3, 3), X_p and axis (7, 3)")
-        n = self.mass.shape[0]
-        if self.body_link.shape != (n,) or self.com.shape != (n, 3) or self.inertia.shape != (n, 3, 3):
-            raise ValueError("ArmChain: body_link, mass, com and inertia must describe the same bodies")
-        if n and (self.body_link.min() < 0 or self.body_link.max() >= NUM_JOINTS):
-            raise ValueError("ArmChain: body_link must name arm links 0..6")
-        self._tau = np.empty(NUM_JOINTS)
+        self.finger_com0 = [_param("finger_com0", c, (3,)) for c in finger_com0]
+        self.finger_axis = [_param("finger_axis", a, (3,)) for a in finger_axis]
+        if not (len(self.finger_body) == len(self.finger_com0) == len(self.finger_axis)
+                and all(0 <= b < n for b in self.finger_body)):
+            raise ValueError("ArmChain: finger_body, finger_com0 and finger_axis must name the same bodies")
 
     def set_fingers(self, positions) -> None:
         """The finger joints' positions (m) the fingers' bodies are rigidly held at."""
@@ -95,6 +91,15 @@ class ArmChain:
         M = np.empty((NUM_JOINTS, NUM_JOINTS))
         mass_matrix(_arg(q), self.X_R, self.X_p, self.axis, self.body_link, self.mass, self.com, self.inertia, M)
         return M
+
+
+def _param(name: str, value, shape: tuple) -> np.ndarray:
+    """A parameter array: a fresh contiguous float64 copy of ``shape``, every value finite."""
+    arr = np.array(value, dtype=float)
+    if arr.shape != shape or not np.all(np.isfinite(arr)):
+        what = "non-finite values" if arr.shape == shape else f"shape {arr.shape}"
+        raise ValueError(f"ArmChain: {name} must be {shape} finite values, got {what}")
+    return arr
 
 
 def _arg(value) -> np.ndarray:
