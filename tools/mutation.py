@@ -91,10 +91,13 @@ MODULES = {
     ),
     "rigid_body": Module(
         "hardware/rigid_body.py", ("test_compiled_kernels.py",),
-        deselect=("test_compiled_kernels.py::test_a_motion_is_the_same_with_and_without_the_kernels", _COMPILES),
+        deselect=tuple(f"test_compiled_kernels.py::{t}" for t in (
+            "test_a_motion_is_the_same_with_and_without_the_kernels", "test_compiled_tracking_equals_the_numpy_path",
+            "test_compiled_estimate_equals_the_numpy_path")) + (_COMPILES,),
         note="the arm's inverse dynamics kernel and its parameters from PyBullet (run as Python, FRANKA_PI_JIT=0), "
-        "against test_compiled_kernels.py without its 3000-cycle motion (the direct comparisons with PyBullet "
-        "reach every line)",
+        "against test_compiled_kernels.py's direct comparisons with PyBullet (they reach every line); left out: "
+        "the motion, the tracking and the estimate comparisons, which run the Python kernel thousands of times "
+        "and test the kernels that call it",
     ),
 }
 

@@ -186,6 +186,34 @@ def test_objects_rest_on_the_table_and_fall_without_it(client):
         other.disconnect()
 
 
+def test_objects_at_rest_sleep_and_a_contact_wakes_them(client):
+    """A resting object leaves the physics step after ~2 s at rest (its pose then stays exactly put,
+    where it crept ~3e-5 m/s before) and a body hitting it wakes it: it moves again."""
+    scene = sc.load_scene(sc.default_scene_path())
+    bodies = sc.build_scene(scene, client)
+    for _ in range(3000):
+        client.stepSimulation()
+    before = sc.object_poses(client, bodies)
+    for _ in range(500):
+        client.stepSimulation()
+    after = sc.object_poses(client, bodies)
+    for name in ("cube", "cylinder"):
+        assert after[name] == before[name], name  # to the bit: not simulated while asleep
+    # a 1 kg ball dropped onto the cube wakes it: the cube is simulated again (pressed into the table,
+    # it moves), and the ball comes to lie on it instead of falling through
+    ball = client.createMultiBody(baseMass=1.0,
+                                  baseCollisionShapeIndex=client.createCollisionShape(pybullet.GEOM_SPHERE,
+                                                                                       radius=0.02),
+                                  basePosition=[0.47, 0.02, 0.2])
+    for _ in range(600):
+        client.stepSimulation()
+    moved = sc.object_poses(client, bodies)
+    assert moved["cube"] != after["cube"]
+    assert client.getBasePositionAndOrientation(ball)[0][2] == pytest.approx(0.05 + 0.02, abs=2e-3)
+    assert moved["cylinder"] == after["cylinder"]  # untouched: still asleep
+    client.removeBody(ball)
+
+
 def test_rotated_object_keeps_its_orientation(client):
     yaw = 0.5
     o = sc.SceneObject("block", "box", (0.1, 0.05, 0.05), 0.0, (0.4, 0.0, 0.1), (0.0, 0.0, yaw))

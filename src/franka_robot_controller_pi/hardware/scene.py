@@ -311,6 +311,11 @@ def build_scene(scene: Scene, client) -> dict:
             baseOrientation=client.getQuaternionFromEuler(list(o.orientation_rpy)),
         )
         client.changeDynamics(body, -1, lateralFriction=o.friction, restitution=0.0)
+        if o.mass > 0.0:
+            # An object at rest for a while (Bullet: ~2 s below its sleeping thresholds) is left out of
+            # the physics step until something touches it (a contact wakes it): objects resting on the
+            # table cost the 1 ms step ~12 us each otherwise, and crept ~3e-5 m/s.
+            client.changeDynamics(body, -1, activationState=pybullet.ACTIVATION_STATE_ENABLE_SLEEPING)
         bodies[o.name] = body
     return bodies
 
