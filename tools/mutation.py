@@ -101,6 +101,9 @@ MODULES = {
     ),
 }
 
+_SCRATCH = "a larger scratch array: only the entries the kernel reads and writes are used"
+_SYMMETRIC = ("M is symmetric to the last bit either way: its two triangles from the inverse dynamics agree to "
+              "rounding, and the mutated loop still makes each pair equal")
 #: Surviving mutants that are equivalent (no test can tell them from the original), by module:
 #: (function key pattern, fragment of the original line, fragment of the mutated line, why).  A
 #: survivor matching none of them is reported as untested behaviour.
@@ -333,6 +336,23 @@ EQUIVALENT: dict = {
         ("_short", 'rsplit("::", 1)[-1]', 'rsplit("::", 2)[-1]', "the last part is the same with maxsplit 2"),
         ("franka_conflict", "i == EFFORT_JOINT_INTERFACE", "i != EFFORT_JOINT_INTERFACE", "only reached with "
          "exactly two interfaces on the resource: one is effort iff one is not"),
+    ],
+    "rigid_body": [
+        # scratch arrays made larger: the kernel reads and writes only their first 3 (or 7) entries
+        ("_rnea", "np.zeros((n, 3", "np.zeros((n, 4", _SCRATCH),
+        ("_rnea", "np.zeros((n, 3, 3))", "np.zeros((n, 3, 4))", _SCRATCH),
+        ("_rnea", "np.zeros((3, 3))", "np.zeros((4, 3))", _SCRATCH),
+        ("_rnea", "np.zeros((3, 3))", "np.zeros((3, 4))", _SCRATCH),
+        ("_rnea", "np.zeros(3)", "np.zeros(4)", _SCRATCH),
+        ("_rnea", "np.eye(3)", "np.eye(4)", _SCRATCH),
+        ("_mass_matrix", "np.zeros(7)", "np.zeros(8)", _SCRATCH),
+        ("_mass_matrix", "np.zeros(3)", "np.zeros(4)", _SCRATCH),
+        # the symmetrisation of M: the columns of the inverse dynamics are symmetric to rounding already,
+        # and each mutated loop still averages every pair once or more (or the same pairs from the other side)
+        ("_mass_matrix", "for i in range(7):", "for i in range(8):", _SYMMETRIC),
+        ("_mass_matrix", "for j in range(i + 1, 7):", "for j in range(", _SYMMETRIC),
+        ("chain_from_bullet", "dtype=float", "dtype=None", "PyBullet returns tuples of floats"),
+        ("chain_from_bullet", "dtype=float", ", )", "PyBullet returns tuples of floats"),
     ],
 }
 

@@ -7,9 +7,11 @@ rounding (1e-9) where it replaces PyBullet's."""
 import os
 
 import numpy as np
+import pybullet
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pybullet_utils.bullet_client import BulletClient
 
 from franka_robot_controller_pi.hardware import compiled, fci, franka_sim_hw, rigid_body
 from franka_robot_controller_pi.hardware.franka_model import RigidLoad
@@ -64,7 +66,7 @@ def _states(seed, n):
 
 def test_rnea_is_pybullets_inverse_dynamics(model):
     chain = rigid_body.chain_from_bullet(model._p, model._id, model._b.arm, (0.0, 0.0, GRAVITY))
-    chain.set_fingers(model._b.finger_q)
+    chain.set_fingers(model._b.finger_q)  # finger_joints are in the hand's order
     for q, dq, ddq in _states(1, 200):
         ref = _bullet_id(model, q, dq, ddq)
         np.testing.assert_allclose(chain.inverse_dynamics(q, dq, ddq), ref, rtol=0, atol=1e-9)
@@ -77,7 +79,7 @@ def test_rnea_is_pybullets_inverse_dynamics(model):
 def test_the_python_kernel_is_the_same_function(model):
     """The undecorated function (what runs without numba, and under mutation testing) gives the same."""
     chain = rigid_body.chain_from_bullet(model._p, model._id, model._b.arm, (0.0, 0.0, GRAVITY))
-    chain.set_fingers(model._b.finger_q)
+    chain.set_fingers(model._b.finger_q)  # finger_joints are in the hand's order
     c = chain
     for q, dq, ddq in _states(2, 20):
         out = np.empty(7)
@@ -370,6 +372,9 @@ def test_compiled_estimate_equals_the_numpy_path(hw, seed):
 
 _ONE_SIGNATURE = r"""
 import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
 from franka_robot_controller_pi.hardware import compiled, fci, franka_sim_hw, rigid_body
 from franka_robot_controller_pi.hardware.franka_sim_hw import FrankaSimHW, SimConfig
 from franka_robot_controller_pi.hardware.hardware_interface import (
@@ -460,3 +465,129 @@ def test_chain_parameters_are_checked_and_copied(model):
         c.inverse_dynamics(np.zeros(6), q, q)
     with pytest.raises(ValueError, match="need 7 values"):
         c.mass_matrix(np.zeros(8))
+
+
+def _random_arm(client, rng, extra=()):
+    """A fixed-base (base mass 0) multibody unlike the Panda: 7 revolute joints with random axes, frames, masses and
+    inertias (inertial frames rotated), the base off the origin; then a fixed link, a prismatic one with
+    a random axis and a fixed link on it (as the hand and its finger); ``extra`` more (parent, joint type).
+    Parents as createMultiBody numbers them: 0 the base, i + 1 link i."""
+    def quat():
+        v = rng.normal(size=4)
+        return (v / np.linalg.norm(v)).tolist()
+
+    def unit():
+        v = rng.normal(size=3)
+        return (v / np.linalg.norm(v)).tolist()
+
+    links = [(k, pybullet.JOINT_REVOLUTE) for k in range(7)]
+    links += [(7, pybullet.JOINT_FIXED), (8, pybullet.JOINT_PRISMATIC), (9, pybullet.JOINT_FIXED), *extra]
+    n = len(links)
+    body = client.createMultiBody(
+        baseMass=0.0, basePosition=rng.uniform(-0.5, 0.5, 3).tolist(), baseOrientation=quat(),
+        linkMasses=rng.uniform(0.2, 3.0, n).tolist(), linkCollisionShapeIndices=[-1] * n,
+        linkVisualShapeIndices=[-1] * n, linkPositions=[rng.uniform(-0.2, 0.2, 3).tolist() for _ in range(n)],
+        linkOrientations=[quat() for _ in range(n)],
+        linkInertialFramePositions=[rng.uniform(-0.1, 0.1, 3).tolist() for _ in range(n)],
+        linkInertialFrameOrientations=[quat() for _ in range(n)],
+        linkParentIndices=[p for p, _ in links], linkJointTypes=[t for _, t in links],
+        linkJointAxis=[unit() for _ in range(n)])
+    for j in range(n):  # principal moments of a random box (a physical inertia: each below the sum of the others)
+        m = client.getDynamicsInfo(body, j)[0]
+        a, b, c = rng.uniform(0.02, 0.3, 3)
+        moments = [m / 12 * (b * b + c * c), m / 12 * (a * a + c * c), m / 12 * (a * a + b * b)]
+        client.changeDynamics(body, j, localInertiaDiagonal=moments, linearDamping=0, angularDamping=0, jointDamping=0)
+    return body
+
+
+def test_rnea_is_pybullets_on_an_arm_unlike_the_panda():
+    """Arbitrary joint axes, rotated joint and inertial frames, a base off the origin, a prismatic link
+    carrying a fixed one: what the Panda's axes (all z) and frames would let a wrong formula pass."""
+    client = BulletClient(connection_mode=pybullet.DIRECT)
+    try:
+        rng = np.random.default_rng(11)
+        for _ in range(3):
+            client.resetSimulation()
+            g = rng.normal(size=3) * 5.0
+            client.setGravity(*g.tolist())
+            body = _random_arm(client, rng)
+            # PyBullet's inverse dynamics applies the gravity vector in the base's frame (it ignores the base's
+            # orientation; the Panda's base is not rotated): the chain gets that gravity in the world
+            R_base = np.asarray(client.getMatrixFromQuaternion(client.getBasePositionAndOrientation(body)[1]))
+            chain = rigid_body.chain_from_bullet(client, body, list(range(7)), R_base.reshape(3, 3) @ g)
+            for x in (0.0, 0.03, -0.02):
+                client.resetJointState(body, 8, x)
+                chain.set_fingers([x])
+                for _ in range(5):
+                    q, dq, ddq = rng.uniform(-3, 3, 7), rng.uniform(-2, 2, 7), rng.uniform(-10, 10, 7)
+                    ref = client.calculateInverseDynamics(body, q.tolist() + [x], dq.tolist() + [0.0],
+                                                          ddq.tolist() + [0.0])
+                    np.testing.assert_allclose(chain.inverse_dynamics(q, dq, ddq), ref[:7], rtol=0, atol=1e-9)
+                    M = np.asarray(client.calculateMassMatrix(body, q.tolist() + [x]))[:7, :7]
+                    np.testing.assert_allclose(chain.mass_matrix(q), M, rtol=0, atol=1e-9)
+    finally:
+        client.disconnect()
+
+
+def test_chain_refuses_bodies_that_do_not_ride_on_the_arm():
+    client = BulletClient(connection_mode=pybullet.DIRECT)
+    try:
+        rng = np.random.default_rng(12)
+        body = _random_arm(client, rng, extra=[(0, pybullet.JOINT_FIXED)])  # a link on the base, beside the arm
+        with pytest.raises(ValueError, match=r"^link .* does not ride on the arm$"):
+            rigid_body.chain_from_bullet(client, body, list(range(7)), (0, 0, -9.81))
+        client.resetSimulation()
+        body = _random_arm(client, rng, extra=[(10, pybullet.JOINT_SPHERICAL)])  # on the finger's link
+        with pytest.raises(ValueError, match=r"^joint .*: only fixed and prismatic joints may hang from the arm$"):
+            rigid_body.chain_from_bullet(client, body, list(range(7)), (0, 0, -9.81))
+        client.resetSimulation()
+        body = _random_arm(client, rng, extra=[(7, pybullet.JOINT_REVOLUTE)])  # an 8th revolute joint on link 6
+        with pytest.raises(ValueError, match=r"^the first arm joint must hang from the base$"):
+            rigid_body.chain_from_bullet(client, body, [1, 2, 3, 4, 5, 6, 10], (0, 0, -9.81))
+    finally:
+        client.disconnect()
+
+
+def test_chain_takes_any_7_vector_and_leaves_it_alone(model):
+    c = rigid_body.chain_from_bullet(model._p, model._id, model._b.arm, (0.0, 0.0, GRAVITY))
+    q = np.linspace(-1.0, 1.0, 7)
+    ref = c.inverse_dynamics(q, q, q)
+    ro = q.copy()
+    ro.setflags(write=False)
+    for v in (q.tolist(), ro, np.asfortranarray(q[None, :])[0], np.repeat(q, 2)[::2], q[::-1][::-1],
+              np.array([q]), np.round(q * 0).astype(int) + q):
+        np.testing.assert_array_equal(c.inverse_dynamics(v, v, v), ref)
+        np.testing.assert_array_equal(c.mass_matrix(v), c.mass_matrix(q))
+    whole = np.arange(7)  # integers: taken as the floats they are
+    np.testing.assert_array_equal(c.inverse_dynamics(whole, whole, whole), c.inverse_dynamics(*([whole * 1.0] * 3)))
+    np.testing.assert_array_equal(q, np.linspace(-1.0, 1.0, 7))  # the inputs are not written
+    for bad in (np.zeros(6), np.zeros((2, 7)), 1.0):
+        with pytest.raises(ValueError, match=r"^need 7 values, got shape"):
+            c.inverse_dynamics(bad, q, q)
+
+
+def test_chain_parameters_of_integers_become_floats_and_misfits_are_named(model):
+    c = rigid_body.chain_from_bullet(model._p, model._id, model._b.arm, (0.0, 0.0, GRAVITY))
+    n = len(c.mass)
+    good = dict(X_R=c.X_R, X_p=c.X_p, axis=c.axis, body_link=c.body_link, mass=c.mass, com=c.com, inertia=c.inertia,
+                gravity=c.gravity)
+    ints = rigid_body.ArmChain(**(good | {"mass": np.ones(n, dtype=int), "gravity": [0, 0, -10]}))
+    assert ints.mass.dtype == np.float64 and ints.gravity.dtype == np.float64
+    with pytest.raises(ValueError, match=rf"^ArmChain: mass must be \({n},\) finite values, got shape \({n}, 1\)$"):
+        rigid_body.ArmChain(**(good | {"mass": c.mass[:, None]}))
+    with pytest.raises(ValueError, match=r"^ArmChain: finger_com0 must be \(3,\) finite values, got shape \(2,\)$"):
+        rigid_body.ArmChain(**good, finger_body=[0], finger_com0=[np.zeros(2)], finger_axis=[np.zeros(3)])
+    with pytest.raises(ValueError, match=r"^ArmChain: finger_axis must be \(3,\) finite values, got non-finite"):
+        rigid_body.ArmChain(**good, finger_body=[0], finger_com0=[np.zeros(3)], finger_axis=[[np.inf, 0, 0]])
+    with pytest.raises(ValueError, match=r"^ArmChain: finger_body, finger_com0, finger_axis and finger_slot"):
+        rigid_body.ArmChain(**good, finger_body=[0], finger_com0=[np.zeros(3)], finger_axis=[np.zeros(3)],
+                            finger_slot=[-1])
+    with pytest.raises(ValueError, match=rf"^ArmChain: body_link must give each of the {n} bodies"):
+        rigid_body.ArmChain(**(good | {"body_link": c.body_link.astype(float)}))
+    # body 0 may be a finger; a finger body moves along its axis by its slot's position
+    f = rigid_body.ArmChain(**good, finger_body=[0], finger_com0=[c.com[0]], finger_axis=[[0.0, 0.0, 1.0]],
+                            finger_slot=[1])
+    f.set_fingers([5.0, 0.25])
+    np.testing.assert_array_equal(f.com[0], c.com[0] + [0.0, 0.0, 0.25])
+    with pytest.raises(ValueError, match=r"^ArmChain: 2 finger positions needed, got 1$"):
+        f.set_fingers([0.1])

@@ -345,15 +345,22 @@ class PandaModel(RobotModel):
             fq[0], fq[1] = float(q1), float(q2)
             self._q_set = None
             if self._chain is not None:
-                self._chain.set_fingers(fq)
+                self._chain_fingers()
 
     def _make_chain(self) -> Optional[rigid_body.ArmChain]:
         """The compiled inverse dynamics' parameters, read from this client's arm (None without numba)."""
         if not compiled.ENABLED:
             return None
         chain = rigid_body.chain_from_bullet(self._p, self._id, self._b.arm, (0.0, 0.0, GRAVITY))
-        chain.set_fingers(self._b.finger_q)
+        self._q_set = None  # chain_from_bullet posed the body
+        self._finger_order = [self._b.fingers.index(j) for j in chain.finger_joints]
+        self._chain = chain
+        self._chain_fingers()
         return chain
+
+    def _chain_fingers(self) -> None:
+        fq = self._b.finger_q
+        self._chain.set_fingers([fq[i] for i in self._finger_order])
 
     @property
     def chain(self) -> Optional[rigid_body.ArmChain]:

@@ -51,11 +51,13 @@ class ArmChain:
     ``body_link`` (n,) int64: the arm link body b rides on; ``mass`` (n,); ``com`` (n, 3) and
     ``inertia`` (n, 3, 3): centre of mass and inertia about it, in that arm link's frame;
     ``gravity`` (3,).  Finger bodies: ``finger_body`` (indices into the bodies), ``finger_com0`` and
-    ``finger_axis`` (their centre of mass at finger position 0 and their joint axis, in L_6).
+    ``finger_axis`` (their centre of mass at finger position 0 and their joint's axis, in their arm
+    link's frame), ``finger_slot`` (which of :meth:`set_fingers`' positions moves them: the index of
+    their prismatic joint in :attr:`finger_joints`, the joints' link indices when read from PyBullet).
     """
 
     def __init__(self, X_R, X_p, axis, body_link, mass, com, inertia, gravity,
-                 finger_body=(), finger_com0=(), finger_axis=()):
+                 finger_body=(), finger_com0=(), finger_axis=(), finger_slot=None, finger_joints=()):
         n = len(mass)
         self.X_R = _param("X_R", X_R, (NUM_JOINTS, 3, 3))
         self.X_p = _param("X_p", X_p, (NUM_JOINTS, 3))
@@ -65,20 +67,29 @@ class ArmChain:
         self.inertia = _param("inertia", inertia, (n, 3, 3))
         self.gravity = _param("gravity", gravity, (3,))
         links = np.array(body_link)
-        if links.shape != (n,) or links.dtype.kind not in "iu" or not np.all((links >= 0) & (links < NUM_JOINTS)):
+        if (links.shape != (n,) or not np.issubdtype(links.dtype, np.integer)
+                or not np.all((links >= 0) & (links < NUM_JOINTS))):
             raise ValueError(f"ArmChain: body_link must give each of the {n} bodies an arm link 0..6: {body_link!r}")
         self.body_link = links.astype(np.int64)
         self.finger_body = [int(b) for b in finger_body]
         self.finger_com0 = [_param("finger_com0", c, (3,)) for c in finger_com0]
         self.finger_axis = [_param("finger_axis", a, (3,)) for a in finger_axis]
-        if not (len(self.finger_body) == len(self.finger_com0) == len(self.finger_axis)
-                and all(0 <= b < n for b in self.finger_body)):
-            raise ValueError("ArmChain: finger_body, finger_com0 and finger_axis must name the same bodies")
+        # by default each finger body has a position of its own
+        self.finger_slot = list(range(len(self.finger_body))) if finger_slot is None else [int(i) for i in finger_slot]
+        self.finger_joints = [int(j) for j in finger_joints]
+        if not (len(self.finger_body) == len(self.finger_com0) == len(self.finger_axis) == len(self.finger_slot)
+                and all(0 <= b < n for b in self.finger_body) and all(i >= 0 for i in self.finger_slot)):
+            raise ValueError("ArmChain: finger_body, finger_com0, finger_axis and finger_slot must name the same "
+                             "bodies")
 
     def set_fingers(self, positions) -> None:
-        """The finger joints' positions (m) the fingers' bodies are rigidly held at."""
-        for b, c0, a, x in zip(self.finger_body, self.finger_com0, self.finger_axis, positions):
-            self.com[b] = c0 + a * float(x)
+        """The finger joints' positions (m) the fingers' bodies are rigidly held at (one per joint,
+        in the order of :attr:`finger_joints`)."""
+        x = [float(v) for v in positions]
+        if self.finger_slot and len(x) <= max(self.finger_slot):
+            raise ValueError(f"ArmChain: {max(self.finger_slot) + 1} finger positions needed, got {len(x)}")
+        for b, c0, a, i in zip(self.finger_body, self.finger_com0, self.finger_axis, self.finger_slot):
+            self.com[b] = c0 + a * x[i]
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
         """M(q) ddq + C(q, dq) dq + g(q) for three 7-vectors (a new array)."""
@@ -119,80 +130,100 @@ def _arg(value) -> np.ndarray:
 def chain_from_bullet(client, body: int, arm_joints, gravity) -> ArmChain:
     """The :class:`ArmChain` of a fixed-base PyBullet body whose joints ``arm_joints`` (7 indices,
     revolute, each the child of the one before) are the arm; every other link rides rigidly on the
-    nearest arm link it hangs from (prismatic joints at their current positions: the fingers)."""
+    nearest arm link it hangs from (fixed joints, and prismatic joints at positions set by
+    :meth:`ArmChain.set_fingers`: the fingers).
+
+    Read from PyBullet's own kinematics, not from getJointInfo's frames (whose conventions differ
+    between URDF-loaded and created bodies): the body is posed at q = 0 and each joint moved alone
+    (the joints are put back afterwards); every pose is a centre-of-mass frame, which getLinkState
+    returns in double precision.  Link k's frame L_k: its centre-of-mass orientation, its origin on
+    the joint axis."""
     arm = [int(j) for j in arm_joints]
     if len(arm) != NUM_JOINTS:
         raise ValueError(f"need {NUM_JOINTS} arm joints, got {arm}")
     n_links = client.getNumJoints(body)
     info = [client.getJointInfo(body, j) for j in range(n_links)]
-    dyn = {j: client.getDynamicsInfo(body, j) for j in range(-1, n_links)}
-    pos_b, orn_b = client.getBasePositionAndOrientation(body)
-    W_T_base_com = _transform(pos_b, orn_b)
+    dyn = [client.getDynamicsInfo(body, j) for j in range(n_links)]
 
     def parent(j):
         return int(info[j][16])
 
-    def com_in_link(j):  # the link's inertial frame in its own (joint) frame
-        return _transform(dyn[j][3], dyn[j][4])
-
-    def parent_com_T_joint(j):
-        # getJointInfo's parentFrameOrn comes back conjugated (checked against getLinkState)
-        x, y, z, w = info[j][15]
-        return _transform(info[j][14], (-x, -y, -z, w))
+    def name(j):
+        return info[j][1].decode()
 
     for k, j in enumerate(arm):
-        if info[j][2] != 0:  # pybullet.JOINT_REVOLUTE == 0
-            raise ValueError(f"arm joint {info[j][1].decode()} is not revolute")
-        if k and parent(j) != arm[k - 1]:
-            raise ValueError(f"arm joint {info[j][1].decode()} does not follow {info[arm[k - 1]][1].decode()}")
-    # X[k]: the joint frame at q_k = 0 in L_{k-1} (world for k = 0).
-    X = []
-    for k, j in enumerate(arm):
-        p = parent(j)
-        L_T_parent_com = W_T_base_com if k == 0 else com_in_link(p)
-        if k == 0 and p != -1:
+        if info[j][2] != 0:  # pybullet.JOINT_REVOLUTE
+            raise ValueError(f"arm joint {name(j)} is not revolute")
+        if k == 0 and parent(j) != -1:
             raise ValueError("the first arm joint must hang from the base")
-        X.append(L_T_parent_com @ parent_com_T_joint(j))
-    axis = [np.asarray(info[j][13], dtype=float) for j in arm]
-    # Every link's frame in the frame of the arm link it rides on (q of the arm irrelevant).
-    carrier, L_T_link = {}, {}
-    for k, j in enumerate(arm):
-        carrier[j], L_T_link[j] = k, np.eye(4)
-    finger_body, finger_com0, finger_axis = [], [], []
-    prismatic_of = {}
+        if k and parent(j) != arm[k - 1]:
+            raise ValueError(f"arm joint {name(j)} does not follow {name(arm[k - 1])}")
+    carrier = {j: k for k, j in enumerate(arm)}
+    slider = {}  # link -> the prismatic joint it moves with
     for j in range(n_links):  # PyBullet orders links parents first
         if j in carrier:
             continue
         p = parent(j)
-        if p < 0 or p not in carrier:
+        if p not in carrier:
             raise ValueError(f"link {info[j][12].decode()} does not ride on the arm")
-        jtype = info[j][2]
-        T = L_T_link[p] @ com_in_link(p) @ parent_com_T_joint(j)
-        if jtype == 1:  # prismatic: at position 0 here; its bodies move along the axis
-            prismatic_of[j] = T[:3, :3] @ np.asarray(info[j][13], dtype=float)
-        elif jtype != 4:  # JOINT_FIXED
-            raise ValueError(f"joint {info[j][1].decode()}: only fixed and prismatic joints may hang from the arm")
-        carrier[j], L_T_link[j] = carrier[p], T
-        if p in prismatic_of and jtype == 4:
-            prismatic_of[j] = prismatic_of[p]
+        if info[j][2] not in (1, 4):  # prismatic, fixed
+            raise ValueError(f"joint {name(j)}: only fixed and prismatic joints may hang from the arm")
+        carrier[j] = carrier[p]
+        if info[j][2] == 1:
+            slider[j] = j
+        elif p in slider:
+            slider[j] = slider[p]
+    movable = [j for j in range(n_links) if info[j][2] != 4]
+    saved = [client.getJointState(body, j)[:2] for j in movable]
+
+    def pose(q_of=None):
+        for j in movable:
+            client.resetJointState(body, j, 0.0 if q_of is None else q_of.get(j, 0.0))
+        return [_transform(*client.getLinkState(body, j, computeForwardKinematics=1)[:2]) for j in range(n_links)]
+
+    try:
+        W_C = pose()  # every link's centre-of-mass frame at q = 0
+        W_L = []
+        axes = []
+        for j in arm:
+            turned = pose({j: 0.5})[j]
+            R0, c0 = W_C[j][:3, :3], W_C[j][:3, 3]
+            Rw = turned[:3, :3] @ R0.T  # the joint's rotation, in the world
+            a = np.array([Rw[2, 1] - Rw[1, 2], Rw[0, 2] - Rw[2, 0], Rw[1, 0] - Rw[0, 1]]) / (2.0 * math.sin(0.5))
+            a /= np.linalg.norm(a)
+            # a point of the axis: turned c = Rw (c0 - p) + p  =>  (I - Rw) p = turned c - Rw c0
+            pivot = np.linalg.lstsq(np.eye(3) - Rw, turned[:3, 3] - Rw @ c0, rcond=None)[0]
+            L = np.eye(4)
+            L[:3, :3], L[:3, 3] = R0, pivot
+            W_L.append(L)
+            axes.append(R0.T @ a)
+        finger_axis = {}
+        for j in set(slider.values()):
+            moved = pose({j: 0.01})
+            L = W_L[carrier[j]]
+            finger_axis[j] = L[:3, :3].T @ (moved[j][:3, 3] - W_C[j][:3, 3]) / 0.01
+    finally:
+        for j, (x, v) in zip(movable, saved):
+            client.resetJointState(body, j, x, v)
+    X = [W_L[0]] + [np.linalg.inv(W_L[k - 1]) @ W_L[k] for k in range(1, NUM_JOINTS)]
     body_link, mass, com, inertia = [], [], [], []
-    for j in range(n_links):
-        m = float(dyn[j][0])
-        if m <= 0.0:
-            continue
-        T = L_T_link[j] @ com_in_link(j)
+    finger_body, finger_com0, finger_axes, finger_slot = [], [], [], []
+    finger_joints = sorted(set(slider.values()))
+    for j in range(n_links):  # every link (a massless one adds nothing)
+        k = carrier[j]
+        T = np.linalg.inv(W_L[k]) @ W_C[j]
         R = T[:3, :3]
-        body_link.append(carrier[j])
-        mass.append(m)
+        body_link.append(k)
+        mass.append(float(dyn[j][0]))
         com.append(T[:3, 3].copy())
         inertia.append(R @ np.diag(np.asarray(dyn[j][2], dtype=float)) @ R.T)
-        if j in prismatic_of:
-            finger_body.append(len(mass) - 1)
+        if j in slider:
+            finger_body.append(j)
             finger_com0.append(T[:3, 3].copy())
-            finger_axis.append(prismatic_of[j])
-    chain = ArmChain([T[:3, :3] for T in X], [T[:3, 3] for T in X], axis, body_link, mass, com, inertia,
-                     gravity, finger_body, finger_com0, finger_axis)
-    return chain
+            finger_axes.append(finger_axis[slider[j]])
+            finger_slot.append(finger_joints.index(slider[j]))
+    return ArmChain([T[:3, :3] for T in X], [T[:3, 3] for T in X], axes, body_link, mass, com, inertia,
+                    gravity, finger_body, finger_com0, finger_axes, finger_slot, finger_joints)
 
 
 # -- kernels ---------------------------------------------------------------------------------------
@@ -297,20 +328,18 @@ def _rnea(q, dq, ddq, X_R, X_p, axis, body_link, mass, com, inertia, gravity, ou
         N[k, 0] += n0
         N[k, 1] += n1
         N[k, 2] += n2
-    # backward: what link k transmits to its parent, about o_k
-    g0 = g1 = g2 = 0.0   # force transmitted by link k+1
-    t0 = t1 = t2 = 0.0   # its moment about o_{k+1}
+    # backward: what link k transmits to its parent (force g, moment t about o_k); link 7 none
+    g0 = g1 = g2 = 0.0
+    t0 = t1 = t2 = 0.0
     for k in range(n - 1, -1, -1):
+        # the child's force and moment (about o_{k+1}) moved to o_k: t + d x g, d = o_{k+1} - o_k
+        d0 = d1 = d2 = 0.0
         if k < n - 1:
             d0, d1, d2 = o[k + 1, 0] - o[k, 0], o[k + 1, 1] - o[k, 1], o[k + 1, 2] - o[k, 2]
-            m0 = N[k, 0] + t0 + (d1 * g2 - d2 * g1)
-            m1 = N[k, 1] + t1 + (d2 * g0 - d0 * g2)
-            m2 = N[k, 2] + t2 + (d0 * g1 - d1 * g0)
-        else:
-            m0, m1, m2 = N[k, 0], N[k, 1], N[k, 2]
+        t0, t1, t2 = (N[k, 0] + t0 + (d1 * g2 - d2 * g1), N[k, 1] + t1 + (d2 * g0 - d0 * g2),
+                      N[k, 2] + t2 + (d0 * g1 - d1 * g0))
         g0, g1, g2 = F[k, 0] + g0, F[k, 1] + g1, F[k, 2] + g2
-        t0, t1, t2 = m0, m1, m2
-        out[k] = z[k, 0] * m0 + z[k, 1] * m1 + z[k, 2] * m2
+        out[k] = z[k, 0] * t0 + z[k, 1] * t1 + z[k, 2] * t2
     return out
 
 
