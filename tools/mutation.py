@@ -225,6 +225,18 @@ EQUIVALENT: dict = {
          "== the final brake's start"),
         ("Plan1D.__init__", "if segments and v != 0.0 and dist > 0.0:", "if segments and v != 0.0 or dist > 0.0:",
          "without segments v is v0 == 0 (a joint not at rest gets a brake segment), and v == 0 makes dist 0"),
+        ("VelocityRamp.set_command", "self._announced[idx] = False", "self._announced[idx] = None", _NONE_IS_FALSE),
+        ("VelocityRamp.step", "limited = False", "limited = None", "None is false where limited is tested, and "
+         "stored into the bool array self.limited it is False"),
+        ("VelocityRamp.step", "dtype=float", "dtype=None", _FLOAT_ARGS),
+        ("VelocityRamp.step", "dtype=float", ", )", _FLOAT_ARGS),
+        ("VelocityRamp.step", "(math.isfinite(period) and period > 0.0) else 0.0",
+         "(math.isfinite(period) and period >= 0.0) else 0.0", "a period of 0.0 (or -0.0) gives dt = 0 either way: "
+         "+0.0 and -0.0 compute the same (no ramp step, no limit braking as dt > 0 is false, the clock unchanged)"),
+        ("VelocityRamp.step", "if abs(want - v) <= aT:", "if abs(want - v) < aT:", "precision only: at |want - v| "
+         "== aT exactly the mutant steps v + copysign(aT, want - v), which is want up to the rounding of want - v "
+         "(measured over 200000 random pairs: 37 % differ, by at most 1 ulp of max(|v|, |want|)), exactly want when "
+         "want is 0; the next cycle lands on want exactly"),
         ("_cruise_for_duration", "if r * v0 <= 0.0 or", "if r * v0 < 0.0 or", _SAME_SIGN),
         ("_cruise_for_duration", "v0 * v0 / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)",
          "v0 * v0 / (2.0 * amax) >= abs(r) * (1.0 + _STOP_SLACK)", _STOP_BOUNDARY),
@@ -280,6 +292,11 @@ EQUIVALENT: dict = {
          "which gives the same answer"),
         ("FrankaSimHW._check_stopping", "(ub <= self._q_hi) & (ub >= self._q_lo)", "(ub < self._q_hi)", _FAST_PATH),
         ("FrankaSimHW._check_stopping", "(ub <= self._q_hi) & (ub >= self._q_lo)", "(ub > self._q_lo)", _FAST_PATH),
+        ("FrankaSimHW._check_stopping", "if stop[i] > self._q_hi[i] else", "if stop[i] >= self._q_hi[i] else",
+         "reached only for a joint in bad, whose stop is > q_hi or < q_lo (< q_hi), never exactly q_hi: >= picks the "
+         "same limit"),
+        ("FrankaSimHW._impedance", "g = None", 'g = ""', "its one use is _apply(tau, g), which does not use g "
+         "(tau_J_d is derived from the applied torque when the state is read)"),
         ("FrankaSimHW._check_stopping", "bad = (stop > self._q_hi) | (stop < self._q_lo)", "(stop >= self._q_hi)",
          "precision only: differs for a stop exactly on the limit to the last bit"),
         ("FrankaSimHW._check_stopping", "bad = (stop > self._q_hi) | (stop < self._q_lo)", "(stop <= self._q_lo)",

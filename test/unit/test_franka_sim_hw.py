@@ -166,8 +166,11 @@ def test_interfaces_and_resources(make_hw):
     np.testing.assert_allclose(model.get_gravity(), hw.model.gravity(START_POSE))
 
 
-def test_idle_arm_is_held_for_2_s(make_hw):
-    hw = make_hw()
+@pytest.mark.parametrize("mass_feedforward", [True, False])
+def test_idle_arm_is_held_for_2_s(make_hw, mass_feedforward):
+    """Held at rest, with or without the mass feedforward (franka_gazebo's PD + Coriolis + gravity):
+    the gravity compensation holds the arm where it is."""
+    hw = make_hw(mass_feedforward=mass_feedforward)
     for k in range(2000):
         hw.read(k * DT, DT)
         assert hw.write(k * DT, DT) == []
@@ -1157,7 +1160,57 @@ def test_a_fast_approach_to_a_limit_is_refused_where_it_can_still_stop(make_hw):
     assert out and isinstance(out[0], StoppingViolation) and out[0].joint == 0
     v = out[0]
     assert v.velocity > 1.9 and v.stop_position > FCI_LIMITS.q_max[0]
+    # a position-limit violation of the motion generator, against q_max, braking at ddq_max
+    assert v.quantity == "position" and v.flag == fci.FLAG_CMD_POSITION and v.limit == FCI_LIMITS.q_max[0]
+    assert v.ddq_max == FCI_LIMITS.ddq_max[0]
+    assert f"cannot stop before q_max {FCI_LIMITS.q_max[0]:.6g} rad (braking at ddq_max 15 rad/s^2" in v.message()
     assert v.value < FCI_LIMITS.q_max[0] - 0.1  # refused about a braking distance before the limit
     for _ in range(500):
         drv.cycle(cmd)
         assert hw.robot_state.q[0] <= FCI_LIMITS.q_max[0]
+
+
+def test_the_desired_acceleration_is_that_of_the_desired_velocity(make_hw):
+    """ddq_d in the robot state is the acceleration of the sample being tracked: the change of dq_d
+    per millisecond, finite, up to the trapezoid's 10 rad/s^2 (smoothed by the 100 Hz filter)."""
+    hw = make_hw()
+    drv = Driver(hw)
+    base = drv.start()
+    s, _ = trapezoid(1.0, 1.5, 10.0)
+    prev = None
+    peak = 0.0
+    for k in range(150):
+        hw.read(k * DT, DT)
+        rs = hw.robot_state
+        assert np.all(np.isfinite(rs.ddq_d))
+        if prev is not None:
+            np.testing.assert_allclose(rs.ddq_d, (rs.dq_d - prev) / DT, rtol=1e-6, atol=1e-6)
+        prev = rs.dq_d.copy()
+        peak = max(peak, abs(rs.ddq_d[0]))
+        cmd = base.copy()
+        cmd[0] += s(k * DT)
+        assert drv.finish_cycle(cmd) == []
+    assert 5.0 < peak <= 10.0 * (1 + 1e-6)
+
+
+def test_a_motion_started_beyond_the_hold_band_starts_at_its_edge_at_rest(make_hw):
+    """A controller starting a motion restarts the desired state from the measured one, kept inside
+    the hold band (HOLD_LIMIT_MARGIN inside the limits, on either side), at rest, with no desired
+    acceleration; commanded there, the arm is held without a reflex."""
+    hw = make_hw()
+    lo, hi = np.array(FCI_LIMITS.q_min), np.array(FCI_LIMITS.q_max)
+    band_lo, band_hi = lo + HOLD_LIMIT_MARGIN, hi - HOLD_LIMIT_MARGIN
+    q = START_POSE.copy()
+    q[0] = hi[0] - 0.5 * HOLD_LIMIT_MARGIN
+    q[6] = lo[6] + 0.5 * HOLD_LIMIT_MARGIN
+    hw.sim.set_state(q, np.zeros(7))
+    drv = Driver(hw)
+    drv.start()
+    hw.read(0, DT)
+    rs = hw.robot_state
+    assert np.array_equal(rs.q, q)
+    expected = np.clip(q, band_lo, band_hi)
+    assert rs.q_d[0] == band_hi[0] and rs.q_d[6] == band_lo[6] and np.array_equal(rs.q_d, expected)
+    assert np.all(rs.dq_d == 0.0) and np.all(rs.ddq_d == 0.0)
+    for _ in range(100):
+        assert drv.cycle(expected) == []

@@ -1358,3 +1358,66 @@ def test_a_goal_just_beyond_the_stopping_distance_is_reached_without_a_stop(a):
     qs, vs = run_profile(p)
     assert np.all(vs[:-1, 0] > 0.0) and qs[-1, 0] == goal
     assert len(qs) * DT == pytest.approx(v / a, abs=2 * DT)
+
+
+@pytest.mark.parametrize("q0", [0.3, 1.0, -1.7, 2.5, -0.0698])
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_a_goal_one_rounding_step_away_is_planned_and_reached(q0, direction):
+    """A goal that differs from the position by one float step (a goal recomputed from a pose, say):
+    the plan is tiny, lands exactly on that goal at rest, and a trapezoid profile gets there at once."""
+    goal = float(np.nextafter(q0, direction * math.inf))
+    plan = plan_trapezoid(q0, 0.0, goal, 0.5, 1.0)
+    assert 0.0 < plan.t_end < 1e-6
+    assert plan.sample(plan.t_end) == (goal, 0.0)
+    for t in np.linspace(0.0, plan.t_end, 7):
+        q, v = plan.sample(t)
+        assert min(q0, goal) <= q <= max(q0, goal) and abs(v) <= 0.5
+    p = TrapezoidProfile(np.full(7, 1.0))
+    p.reset(np.full(7, q0))
+    p.set_goal([goal], [0.5], [0])
+    q, v = p.step(DT)
+    assert q[0] == goal and v[0] == 0.0 and p.done
+
+
+def test_velocity_ramp_moves_for_exactly_the_commanded_duration():
+    """On an exact clock (period 2^-10 s: its sums are exact) the command is held until exactly
+    ``duration`` after its arrival: at 0.25 rad/s for 0.5 s with a = 1 rad/s^2 (one 2^-8 rad/s step a
+    cycle) the speed is commanded for the 512 cycles of 0.5 s, the ramp down starts in cycle 513, the
+    joint moves for 767 cycles (0.5 + 0.25 s less the last, zero one) and travels exactly 0.25 * 0.5 rad
+    (the ramp-up loss is the ramp-down gain)."""
+    period = 2.0**-10
+    ramp = VelocityRamp(np.full(7, 1.0))
+    q0 = (QMIN + QMAX) / 2
+    ramp.set_command([0.25], [0.5], [0])
+    vs = []
+    for _ in range(1000):
+        vs.append(ramp.step(q0, period)[0])
+    vs = np.array(vs)
+    moving = np.flatnonzero(vs != 0.0)
+    assert moving[0] == 0 and len(moving) == 767 and moving[-1] == 766  # no gap
+    assert np.count_nonzero(vs == 0.25) == 257 and vs[511] == 0.25 and vs[512] < 0.25  # cycles 256 .. 512
+    assert vs.sum() * period == pytest.approx(0.25 * 0.5, abs=1e-12)
+
+
+@pytest.mark.parametrize("period", [0.0, -1e-3, math.inf, math.nan])
+def test_velocity_ramp_bad_period_is_a_cycle_that_never_happened(period):
+    """A cycle with a bad period (0, negative, infinite, NaN) changes nothing: the velocity is the one
+    before, no joint is braking for a limit (even one too fast to stop before it), nothing is announced,
+    and the command's clock does not advance: afterwards the ramp runs as a twin that never saw it."""
+    q = np.deg2rad([0.0, 0, 0, -90, 0, 90, 0])
+    q[0] = QMAX[0] - 0.03 - 0.02  # 2 cm before the stop line of joint 1 ...
+
+    def moving_toward_the_limit():
+        ramp = VelocityRamp(ACC)
+        ramp.reset([0.3, 0, 0, 0, 0, 0, 0])  # ... at 0.3 rad/s: too fast to stop there at ACC
+        ramp.set_command([0.5], [0.05], [0])
+        return ramp
+
+    ramp, twin = moving_toward_the_limit(), moving_toward_the_limit()
+    v = ramp.step(q, period)
+    assert np.array_equal(v, [0.3, 0, 0, 0, 0, 0, 0])
+    assert not ramp.limited.any() and ramp.brake_notices == 0
+    _, vs = run_ramp(ramp, q, 300)
+    _, vs_twin = run_ramp(twin, q, 300)
+    assert np.array_equal(vs, vs_twin)
+    assert ramp.brake_notices == twin.brake_notices == 1 and vs[-1, 0] == 0.0
