@@ -248,6 +248,8 @@ EQUIVALENT: dict = {
         ("PandaKinematics._lm", "timed_out = True", "timed_out = ", _DEADLINE_AGAIN),
         ("PandaKinematics._lm", "if ep <= tol_p and er <= tol_r:", "if ep < tol_p and er <= tol_r:", _EXACT_TOL),
         ("PandaKinematics._lm", "if ep <= tol_p and er <= tol_r:", "if ep <= tol_p and er < tol_r:", _EXACT_TOL),
+        ("PandaKinematics._lm", "stall = stall + 1 if E_new > 0.999 * E else 0", "if E_new >= 0.999 * E else 0",
+         "precision only: differs only for an iteration that lowers E by exactly 0.1 % to the last bit"),
         ("matrix_to_quaternion", "if tr > 0.0:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[1, 1] > R[2, 2]:", "", _SHEPPERD),

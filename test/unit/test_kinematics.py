@@ -601,3 +601,121 @@ def test_the_jacobian_of_link1_is_joint1_turning_about_z():
     expected[5, 0] = 1.0  # its origin is on joint 1's axis: no linear part
     np.testing.assert_allclose(J, expected, atol=1e-12)
     assert not K.zero_jacobian("panda_link0", q).any()
+
+
+# -- the descent's rules (module docstring): damping, active set, when an attempt ends ------------
+
+W_ORIENTATION = 0.5  # solve_ik's default orientation_weight
+
+
+def _weighted_error(target, q):
+    """E = 1/2 e^T W e of the hand at q, W = diag(1, 1, 1, w^2, w^2, w^2)."""
+    T = K.pose("panda_hand", q)
+    e = np.r_[target[:3, 3] - T[:3, 3], K.rotation_log(target[:3, :3] @ T[:3, :3].T)]
+    return 0.5 * float(e[:3] @ e[:3] + W_ORIENTATION**2 * e[3:] @ e[3:]), e
+
+
+def _first_step(target, seed):
+    """The documented first iteration: (J^T W J + (E + 1e-6) I) dq = J^T W e, joints that would leave
+    their limits fixed on them and the others solved again."""
+    E, e = _weighted_error(target, seed)
+    W = np.r_[1.0, 1.0, 1.0, [W_ORIENTATION**2] * 3]
+    J = K.zero_jacobian("panda_hand", seed)
+    H = J.T @ (W[:, None] * J)
+    g = J.T @ (W * e)
+    A = H + (E + 1e-6) * np.eye(7)
+    dq = np.linalg.solve(A, g)
+    out = (seed + dq < LO) | (seed + dq > HI)
+    if out.any():
+        free = ~out
+        dq[out] = np.where(seed + dq < LO, LO - seed, HI - seed)[out]
+        dq[free] = np.linalg.solve(A[np.ix_(free, free)], g[free] - H[np.ix_(free, out)] @ dq[out])
+        assert np.all((seed + dq >= LO) & (seed + dq <= HI))  # one round is enough for these cases
+    return np.clip(seed + dq, LO, HI), int(out.sum())
+
+
+@pytest.mark.parametrize("offset, fixed", [(0.002, 0), (0.2, 0), (0.05, 1)])
+def test_the_first_iteration_is_the_damped_gauss_newton_step(offset, fixed):
+    """From the seed, one iteration is the Levenberg-Marquardt step damped by lambda = E + 1e-6 on the
+    weighted error (near the target, E ~ 1e-6: the 1e-6 floor counts as much as E), with a joint that
+    would leave its limits fixed on its bound (the third case: joint 4 0.01 rad below q_max)."""
+    seed = START_POSE.copy()
+    delta = offset * np.array([1.0, -1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
+    if fixed:
+        seed[3] = HI[3] - 0.01
+    target = K.pose("panda_hand", seed + delta)
+    expected, n_fixed = _first_step(target, seed)
+    assert n_fixed == fixed
+    r = K.solve_ik(target, seed, timeout=None, max_restarts=0, max_iterations=1)
+    assert r.iterations == 1 and _weighted_error(target, r.q)[0] < _weighted_error(target, seed)[0]
+    np.testing.assert_allclose(r.q, expected, rtol=0, atol=1e-12)
+    if fixed:
+        assert r.q[3] == HI[3]
+
+
+def _descent(target, seed, n):
+    """E and q after 0 .. n iterations of the descent from seed (each a descent stopped by
+    max_iterations: the first k iterations of the full one)."""
+    E, qs = [_weighted_error(target, seed)[0]], [np.asarray(seed, dtype=float)]
+    for k in range(1, n + 1):
+        r = K.solve_ik(target, seed, timeout=None, max_restarts=0, max_iterations=k)
+        assert r.iterations == k and not r.success
+        E.append(0.5 * (r.position_error**2 + W_ORIENTATION**2 * r.orientation_error**2))
+        qs.append(r.q)
+    return E, qs
+
+
+#: Seeds on a corner of the joint box (True: q_min, False: q_max) and the configuration of the
+#: target: from there a step can be all joints held on their bounds, lowering nothing.
+CORNERS = [
+    ([1, 0, 1, 0, 0, 0, 0], [1.2961, 1.0889, -2.0115, -0.9317, 2.0143, 1.4951, 0.3086]),
+    ([0, 0, 1, 1, 1, 1, 0], [-2.6606, 0.1782, 0.3594, -2.5904, -2.6225, 2.0556, -0.4037]),
+    ([0, 1, 1, 1, 0, 0, 0], [-1.6242, 0.6875, -0.3111, -2.7889, -0.6735, 0.7848, 1.2328]),
+]
+
+
+@pytest.mark.parametrize("case", [0, 7, 12, None, "corner0", "corner1", "corner2"])
+def test_an_attempt_ends_when_it_stops_improving(case):
+    """An attempt that does not converge ends at the first iteration that cannot lower the weighted error
+    E (no step taken: q unchanged), or that completes 8 successive iterations each lowering it by less
+    than 0.1 %, well before max_iterations (60); E never grows. The target inside the base is within the
+    reach bound but not reachable: from the start pose the descent improves, then crawls; seeded where it
+    already crawls (after 7 or 12 iterations) every iteration counts from the first; seeded at its end
+    (None) it ends where no step lowers E. From a corner of the joint box: held steps."""
+    if isinstance(case, str):
+        mask, q = CORNERS[int(case[-1])]
+        seed, target = np.where(mask, LO, HI), K.pose("panda_hand", q)
+    else:
+        target = _inside_the_base()
+        seed = START_POSE
+        if case is None:
+            seed = K.solve_ik(target, START_POSE, timeout=None, max_restarts=0).q
+        elif case:
+            seed = K.solve_ik(target, START_POSE, timeout=None, max_restarts=0, max_iterations=case).q
+    full = K.solve_ik(target, seed, timeout=None, max_restarts=0)
+    assert not full.success and full.code == K.IKCode.NO_SOLUTION and full.iterations < 60
+    E, qs = _descent(target, seed, full.iterations)
+    n = len(E) - 1
+    slow = [E[k] > 0.999 * E[k - 1] for k in range(1, n + 1)]
+    stuck = [np.array_equal(qs[k], qs[k - 1]) for k in range(1, n + 1)]
+    ends = [k for k in range(1, n + 1) if stuck[k - 1] or (k >= 8 and all(slow[k - 8 : k]))]
+    assert ends and ends[0] == full.iterations, (slow, stuck)
+    assert all(E[k] <= E[k - 1] * (1 + 1e-12) for k in range(1, n + 1))
+
+
+def test_a_stopped_descent_returns_a_configuration_inside_the_limits_exactly():
+    """IKResult.q is inside [q_min, q_max] to the last bit also for a descent cut short by
+    max_iterations just after a joint moved onto its bound from far away (q + (bound - q) rounds
+    to a bit beyond the bound for some q: these 170 targets include such steps, both sides)."""
+    rng = np.random.default_rng(2)
+    for _ in range(60):
+        target = K.pose("panda_hand", rng.uniform(LO, HI))
+        r = K.solve_ik(target, START_POSE, timeout=None, max_restarts=0, max_iterations=3)
+        assert np.all(r.q >= LO) and np.all(r.q <= HI), r.q
+    rng = np.random.default_rng(3)
+    for _ in range(110):
+        target = K.pose("panda_hand", rng.uniform(LO, HI))
+        seed = rng.uniform(LO, HI)
+        for k in (3, 4):
+            r = K.solve_ik(target, seed, timeout=None, max_restarts=0, max_iterations=k)
+            assert np.all(r.q >= LO) and np.all(r.q <= HI), r.q
