@@ -616,8 +616,9 @@ def _weighted_error(target, q):
 
 
 def _first_step(target, seed):
-    """The documented first iteration: (J^T W J + (E + 1e-6) I) dq = J^T W e, joints that would leave
-    their limits fixed on them and the others solved again."""
+    """The documented first iteration: (J^T W J + (E + 1e-6) I) dq = J^T W e; joints that would leave
+    their limits are fixed on them and the others solved again (again for those the new step takes out,
+    up to three rounds). Returns q after the step and the joints fixed in each round."""
     E, e = _weighted_error(target, seed)
     W = np.r_[1.0, 1.0, 1.0, [W_ORIENTATION**2] * 3]
     J = K.zero_jacobian("panda_hand", seed)
@@ -625,32 +626,58 @@ def _first_step(target, seed):
     g = J.T @ (W * e)
     A = H + (E + 1e-6) * np.eye(7)
     dq = np.linalg.solve(A, g)
-    out = (seed + dq < LO) | (seed + dq > HI)
-    if out.any():
-        free = ~out
-        dq[out] = np.where(seed + dq < LO, LO - seed, HI - seed)[out]
-        dq[free] = np.linalg.solve(A[np.ix_(free, free)], g[free] - H[np.ix_(free, out)] @ dq[out])
-        assert np.all((seed + dq >= LO) & (seed + dq <= HI))  # one round is enough for these cases
-    return np.clip(seed + dq, LO, HI), int(out.sum())
+    target_q = seed + dq
+    out = (target_q < LO) | (target_q > HI)
+    fixed = np.zeros(7, dtype=bool)
+    rounds = []
+    for _ in range(3):
+        if not out.any():
+            break
+        rounds.append(int(out.sum()))
+        fixed |= out
+        free = ~fixed
+        dq = np.where(target_q < LO, LO - seed, np.where(target_q > HI, HI - seed, dq))
+        dq[free] = np.linalg.solve(A[np.ix_(free, free)], g[free] - H[np.ix_(free, fixed)] @ dq[fixed])
+        target_q = seed + dq
+        out = ((target_q < LO) | (target_q > HI)) & free
+    assert not out.any()  # three rounds are enough for these cases
+    return np.clip(seed + dq, LO, HI), rounds
 
 
-@pytest.mark.parametrize("offset, fixed", [(0.002, 0), (0.2, 0), (0.05, 1)])
-def test_the_first_iteration_is_the_damped_gauss_newton_step(offset, fixed):
+_DELTA = np.array([1.0, -1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
+_J4_NEAR_ITS_MAX = np.r_[START_POSE[:3], HI[3] - 0.01, START_POSE[4:]]
+FIRST_STEPS = {
+    # name: (seed, configuration of the target, joints fixed in each round of the first step)
+    "near, E ~ 1e-6": (START_POSE, START_POSE + 0.002 * _DELTA, []),
+    "0.2 rad away": (START_POSE, START_POSE + 0.2 * _DELTA, []),
+    "joint 4 held on q_max": (_J4_NEAR_ITS_MAX, _J4_NEAR_ITS_MAX + 0.05 * _DELTA, [1]),
+    # joints 0.02 rad inside their limits: a held joint takes another one out, held in a second round
+    "held, then one more": ([2.6347, -1.7428, -1.103, -3.0518, 2.8773, 0.0025, -0.1838],
+                            [2.2301, -1.9025, -0.7988, -2.721, 3.1973, 0.0154, -0.2474], None),
+    "held, then more": ([2.8773, -1.7428, -1.8216, -3.0518, -1.6169, 1.4681, -2.8773],
+                        [3.1973, -1.6444, -1.6116, -3.2841, -1.4456, 1.2163, -2.9249], None),
+}
+
+
+@pytest.mark.parametrize("case", list(FIRST_STEPS))
+def test_the_first_iteration_is_the_damped_gauss_newton_step(case):
     """From the seed, one iteration is the Levenberg-Marquardt step damped by lambda = E + 1e-6 on the
-    weighted error (near the target, E ~ 1e-6: the 1e-6 floor counts as much as E), with a joint that
-    would leave its limits fixed on its bound (the third case: joint 4 0.01 rad below q_max)."""
-    seed = START_POSE.copy()
-    delta = offset * np.array([1.0, -1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
-    if fixed:
-        seed[3] = HI[3] - 0.01
-    target = K.pose("panda_hand", seed + delta)
-    expected, n_fixed = _first_step(target, seed)
-    assert n_fixed == fixed
+    weighted error (near the target, E ~ 1e-6: the 1e-6 floor counts as much as E), with joints that
+    would leave their limits fixed on their bounds and the step solved again for the others."""
+    seed, q_target, fixed = FIRST_STEPS[case]
+    seed = np.array(seed, dtype=float)
+    target = K.pose("panda_hand", np.array(q_target, dtype=float))
+    expected, rounds = _first_step(target, seed)
+    if fixed is None:
+        assert len(rounds) >= 2  # a cascade: the re-solved step took another joint out
+    else:
+        assert rounds == fixed
     r = K.solve_ik(target, seed, timeout=None, max_restarts=0, max_iterations=1)
     assert r.iterations == 1 and _weighted_error(target, r.q)[0] < _weighted_error(target, seed)[0]
     np.testing.assert_allclose(r.q, expected, rtol=0, atol=1e-12)
-    if fixed:
-        assert r.q[3] == HI[3]
+    assert np.all(r.q >= LO) and np.all(r.q <= HI)
+    if rounds:
+        assert np.sum((r.q == LO) | (r.q == HI)) >= sum(rounds)  # the held joints sit on their bounds
 
 
 def _descent(target, seed, n):

@@ -31,7 +31,8 @@ Jacobians are geometric, 6x7, rows (v; omega): ``zero_jacobian`` in the base fra
 IK (:meth:`PandaKinematics.solve_ik`): Levenberg-Marquardt with adaptive damping
 (damping ~ residual energy, Sugihara 2011) on a weighted 6D error, with the joint limits
 enforced by an active-set projection (joints that would leave their bounds are fixed at the
-bound and the step is re-solved for the others).  Each iteration solves
+bound and the step is re-solved for the others, again for those the new step takes out, up to three
+rounds).  Each iteration solves
 (J^T W J + lambda I) dq = J^T W e, W = diag(1, 1, 1, w^2, w^2, w^2) (w: orientation_weight), with
 lambda = s E + 1e-6 on the weighted error E = e^T W e / 2; s starts at 1 and is multiplied by 0.3
 (down to 1e-3) after a step that lowers E, by 8 after one that does not (the step is then tried
