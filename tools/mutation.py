@@ -366,10 +366,10 @@ def _devel_package() -> str:
     raise SystemExit("mutation: the generated messages were not found on PYTHONPATH: run me inside ./env.sh")
 
 
-def prepare(name: str, mod: Module) -> str:
+def prepare(name: str, mod: Module, fast: bool = True, work: str = "") -> str:
     """A fresh scratch project for one module: its own copy of src/ (with the generated messages),
     test/unit, the data files, and a pyproject.toml configuring mutmut for that module."""
-    work = os.path.join(SCRATCH, name)
+    work = work or os.path.join(SCRATCH, name)
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(os.path.join(work, "test"))
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
@@ -383,7 +383,7 @@ def prepare(name: str, mod: Module) -> str:
         if os.path.exists(os.path.join(ROOT, entry)):
             os.symlink(os.path.join(ROOT, entry), os.path.join(work, entry))
     _no_mutate_log_calls(os.path.join(work, "src", PKG, mod.path))
-    _patch_conftest(work)
+    _patch_conftest(work, fast)
     toml = [
         "[tool.mutmut]",
         'source_paths = ["src"]',
@@ -393,6 +393,7 @@ def prepare(name: str, mod: Module) -> str:
         + "".join(f', "--deselect", "test/unit/{d}"' for d in mod.deselect) + "]",
         "also_copy = [" + ", ".join(f'"{e}"' for e in DATA if os.path.exists(os.path.join(ROOT, e))) + "]",
         "use_git_change_detection = false",
+        f"timeout_multiplier = {MUTATION_TIMEOUT_MULTIPLIER}",
         "",
         "[tool.pytest.ini_options]",
         'testpaths = ["test/unit"]',
@@ -404,11 +405,65 @@ def prepare(name: str, mod: Module) -> str:
     return work
 
 
-def _patch_conftest(work: str) -> None:
-    """Mutmut's trampolines make every call slower: no hypothesis deadline turns that into a failure."""
+#: Property tests get at most this many examples in a module's run (``make test`` keeps their own counts,
+#: and a ``--recheck`` of the survivors runs them in full): fewer examples can only let a mutant survive,
+#: never kill one, so the score of a run is a lower bound of the full-count score.
+MUTATION_MAX_EXAMPLES = 10
+
+#: A mutant is killed by timeout when its worker has used (estimated test time + 1 s) * 2 * this much CPU
+#: time (mutmut's default 15, i.e. 30x the unmutated tests: a mutant that makes a test loop until its
+#: bound then held a worker for minutes); 10x is still far beyond the slowdown of any surviving mutant.
+MUTATION_TIMEOUT_MULTIPLIER = 5.0
+
+_CONFTEST_RUN = f"""
+
+# -- added by tools/mutation.py for a module's run (not in the repository) --
+import hypothesis as _hypothesis
+
+_MUTATION_MAX_EXAMPLES = {MUTATION_MAX_EXAMPLES}
+_settings_init = _hypothesis.settings.__init__
+
+
+def _capped_settings_init(self, parent=None, **kw):
+    if isinstance(kw.get("max_examples"), int) and kw["max_examples"] > _MUTATION_MAX_EXAMPLES:
+        kw["max_examples"] = _MUTATION_MAX_EXAMPLES
+    _settings_init(self, parent, **kw)
+
+
+_hypothesis.settings.__init__ = _capped_settings_init
+_hypothesis.settings.register_profile("mutation", deadline=None, max_examples=_MUTATION_MAX_EXAMPLES)
+_hypothesis.settings.load_profile("mutation")
+"""
+
+_CONFTEST_ALWAYS = """
+
+# -- added by tools/mutation.py (not in the repository) --
+from hypothesis import settings as _settings
+
+if "mutation" not in _settings._profiles:
+    _settings.register_profile("mutation", deadline=None)
+    _settings.load_profile("mutation")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    # Quickest tests first (mutmut's measured durations; mutmut stops at the first failure): a mutant
+    # is killed by the same tests, sooner.
+    import json as _json
+    import os as _os
+
+    if _os.path.exists("mutmut-stats.json"):
+        with open("mutmut-stats.json", encoding="utf-8") as fh:
+            duration = _json.load(fh).get("duration_by_test", {})
+        items.sort(key=lambda item: duration.get(item.nodeid, 0.0))
+"""
+
+
+def _patch_conftest(work: str, fast: bool = True) -> None:
+    """Mutmut's trampolines make every call slower: no hypothesis deadline turns that into a failure.
+    Every mutant runs its tests quickest first; ``fast`` (a module's run, not a recheck) caps the
+    property tests' examples at MUTATION_MAX_EXAMPLES."""
     with open(os.path.join(work, "test", "unit", "conftest.py"), "a", encoding="utf-8") as fh:
-        fh.write("\n\nfrom hypothesis import settings as _settings\n\n"
-                 "_settings.register_profile('mutation', deadline=None)\n_settings.load_profile('mutation')\n")
+        fh.write((_CONFTEST_RUN if fast else "") + _CONFTEST_ALWAYS)
 
 
 def _no_mutate_log_calls(path: str) -> None:
@@ -517,7 +572,86 @@ def _jobs(work: str, default: int) -> int:
         return int(fh.read())
 
 
-def recheck(name: str, mod: Module, only: tuple = ()) -> None:
+_GENERATE = """
+import os
+from mutmut.__main__ import create_mutants, store_lines_covered_by_tests
+from mutmut.configuration import config, get_mutants_dir
+from mutmut.mutation.trampoline import set_mutant_under_test
+from mutmut.utils.file_utils import copy_also_copy_files, copy_src_dir, setup_source_paths
+set_mutant_under_test("mutant_generation")
+config()
+os.makedirs(get_mutants_dir(), exist_ok=True)
+copy_src_dir()
+copy_also_copy_files()
+setup_source_paths()
+store_lines_covered_by_tests()
+create_mutants(1)
+"""
+
+
+def _meta_path(work: str, mod: Module) -> str:
+    return os.path.join(work, "mutants", "src", PKG, mod.path + ".meta")
+
+
+def recheck_fresh(name: str, mod: Module, last: dict, only: tuple = (), jobs: int = 1) -> dict:
+    """The survivors listed in the last result of ``name`` (not those listed as equivalent) run again against
+    the current tests when that run's scratch copy is gone (another machine): a fresh scratch copy, its
+    mutants generated, those whose (function, original line, mutated line) are a listed survivor's run, and
+    the verdicts merged
+    into the last result (what was killed stays killed: tests are only added). Returns the new result."""
+    work = prepare(name, mod, fast=False, work=os.path.join(SCRATCH, name + "-recheck"))  # not a run's copy
+    subprocess.run([sys.executable, "-c", _GENERATE], cwd=work, check=True, stdout=subprocess.DEVNULL)
+    with open(_meta_path(work, mod), encoding="utf-8") as fh:
+        all_keys = [k for k in json.load(fh)["exit_code_by_key"] if selected(mod, function_key(k))]
+    # the survivors listed as equivalent survive whatever the tests: only the others are run
+    wanted = [s for s in last["survivors"] if not equivalence(name, s)
+              and (not only or any(fnmatch.fnmatchcase(s["function"], p) for p in only))]
+    by_text: dict = {}
+    for key, diff in diffs(work, all_keys).items():
+        before, after = mutated_line(diff)
+        by_text.setdefault((function_key(key), before, after), []).append(key)
+    keys, lost = [], []
+    for s in wanted:
+        found = by_text.get((s["function"], s["before"], s["after"]), [])
+        keys += found
+        if not found:
+            lost.append(s)
+    keys = sorted(set(keys))
+    print(f"== mutation: {name}: no scratch copy of the last run; rechecking {len(keys)} of its {len(wanted)} "
+          f"survivors not listed as equivalent in a fresh one ({len(lost)} no longer generated: the source changed there)", flush=True)
+    started = time.time()
+    if keys:
+        proc = mutmut(work, "run", "--max-children", str(jobs), *keys)
+        if proc.returncode != 0:
+            raise SystemExit(f"mutation: mutmut recheck failed for {name} (exit {proc.returncode})")
+    statuses = load_statuses(work, mod)
+    with open(os.path.join(ROOT, "src", PKG, mod.path), encoding="utf-8") as fh:
+        source_lines = fh.read().splitlines()
+    res = json.loads(json.dumps(last))
+    counts = res["counts"]
+    kept = []
+    for s in res["survivors"]:
+        ks = by_text.get((s["function"], s["before"], s["after"]), [])
+        new = [statuses[k] for k in ks if k in keys]
+        if new and all(v in ("killed", "timeout") for v in new):
+            counts[s["status"]] -= 1
+            counts[new[0]] = counts.get(new[0], 0) + 1
+            continue
+        if new:
+            s["status"] = new[0] if new[0] != "killed" else s["status"]
+        first = s["before"].split(" / ")[0]
+        s["line"] = _line_of(source_lines, first, _function_line(source_lines, s["function"]))
+        kept.append(s)
+    res["survivors"] = kept
+    res["counts"] = {k: v for k, v in counts.items() if v}
+    res["recheck"] = _git("rev-parse", "--short", "HEAD").stdout.strip()
+    res["recheck_seconds"] = round(time.time() - started, 1)
+    res["recheck_jobs"] = jobs
+    res["date"] = datetime.date.today().isoformat()
+    return res
+
+
+def recheck(name: str, mod: Module, only: tuple = (), jobs: int = 1) -> None:
     """Run the surviving mutants of the last run of ``name`` (and those no test reached) again, against the
     tests as they are now (tests are only ever added, so what was killed stays killed); the results are merged."""
     work = os.path.join(SCRATCH, name)
@@ -529,11 +663,11 @@ def recheck(name: str, mod: Module, only: tuple = ()) -> None:
         return
     shutil.copytree(os.path.join(ROOT, "test", "unit"), os.path.join(work, "test", "unit"), dirs_exist_ok=True,
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-    _patch_conftest(work)
+    _patch_conftest(work, fast=False)
     meta = os.path.join(work, "mutants", "src", PKG, mod.path + ".meta")
     with open(meta, encoding="utf-8") as fh:
         before = json.load(fh)["exit_code_by_key"]
-    proc = mutmut(work, "run", "--max-children", "2", *keys)
+    proc = mutmut(work, "run", "--max-children", str(jobs), *keys)
     if proc.returncode != 0:
         raise SystemExit(f"mutation: mutmut recheck failed for {name} (exit {proc.returncode})")
     # mutmut forgets every verdict when a test file changed; the others stand (tests were only added)
@@ -693,7 +827,19 @@ def write_report(results: dict) -> None:
         "the mutants whose tests are quickest first, so a partial run's score is that of those (the mutants left",
         "are those of the functions the slow tests reach): it says nothing of the mutants not run. A stopped",
         "run goes on where it stopped with `make mutation MODULE=x MUTATION_ARGS=--resume`; the survivors of a",
-        "run are run again against the current tests with `MUTATION_ARGS=--recheck` (`--only FUNCTION` for some).",
+        "run are run again against the current tests with `MUTATION_ARGS=--recheck` (`--only FUNCTION` for some);",
+        "when the scratch copy of the last run is gone (another machine) `--recheck` makes a fresh one and runs",
+        "the survivors listed in `docs/mutation-results.json` that are not equivalent (found again by function",
+        "and mutated line).",
+        "",
+        "Run configuration (since 2026-12-25; the same tests, sooner): every mutant runs the tests that reach its",
+        "function quickest first (mutmut's measured durations; it stops at the first failure), and property",
+        f"tests get at most {MUTATION_MAX_EXAMPLES} examples (hypothesis seed 0) in a module's run; `make test` keeps "
+        "their own counts",
+        "(60 to 300). Fewer examples can only let a mutant survive, never kill one, so a run's score is a lower",
+        "bound; `--recheck` runs the survivors with the full counts. A mutant is killed by timeout when its tests",
+        f"use {2 * MUTATION_TIMEOUT_MULTIPLIER:g}x (+{2 * MUTATION_TIMEOUT_MULTIPLIER:g} s) the CPU time they take "
+        "unmutated (mutmut's default: 30x).",
         "",
         "The bugs issue 18 named, each caught now by (planted by hand, the test failed, reverted):",
         "",
@@ -753,8 +899,10 @@ def write_report(results: dict) -> None:
         counts = ", ".join(f"{v} {k}" for k, v in sorted(res["counts"].items()))
         tests = ", ".join(f"`test/unit/{t}`" for t in res["tests"])
         at = f" at commit {res['commit']}" if res.get("commit") else ""
-        again = (f" Its survivors were run again against the tests of commit {res['recheck']} (tests are only "
-                 "added, so what was killed stays killed); the counts include that." if res.get("recheck") else "")
+        took = (f" in {res['recheck_seconds'] / 60:.1f} min ({res.get('recheck_jobs', 1)} job)"
+                if res.get("recheck_seconds") else "")
+        again = (f" Its survivors were run again against the tests of commit {res['recheck']}{took} (tests are "
+                 "only added, so what was killed stays killed); the counts include that." if res.get("recheck") else "")
         lines += [f"Run of {res['date']}{at} against {tests}: {counts}.{again}", ""]
         if not res["survivors"]:
             lines += ["No survivors.", ""]
@@ -796,9 +944,15 @@ def main(argv=None) -> int:
     results = _load_results()
     if not args.report:
         for name in args.modules or list(MODULES):
-            if args.recheck:
-                recheck(name, MODULES[name], tuple(args.only))
-            res = run_module(name, MODULES[name], args.jobs, args.collect or args.recheck, args.resume)
+            mod = MODULES[name]
+            if args.recheck and not os.path.exists(_meta_path(os.path.join(SCRATCH, name), mod)):
+                if name not in results:
+                    raise SystemExit(f"mutation: {name} has no last run to recheck")
+                res = recheck_fresh(name, mod, results[name], tuple(args.only), args.jobs)
+            else:
+                if args.recheck:
+                    recheck(name, mod, tuple(args.only), args.jobs)
+                res = run_module(name, mod, args.jobs, args.collect or args.recheck, args.resume)
             results = _load_results()  # another run may have finished a module meanwhile
             results[name] = res
             with open(RESULTS, "w", encoding="utf-8") as fh:
