@@ -72,7 +72,7 @@ MODULES = {
     ),
     "franka_sim_hw": Module(
         "hardware/franka_sim_hw.py",
-        ("test_franka_sim_hw.py",),
+        ("test_franka_sim_hw.py", "test_cartesian_interfaces.py", "test_franka_state.py"),
         functions=(
             "braking_distance", "FrankaSimHW.write", "FrankaSimHW._hold_cycle", "FrankaSimHW._check_stopping",
             "FrankaSimHW._limit_torque_rate", "FrankaSimHW._apply", "FrankaSimHW._start_hold",
@@ -81,7 +81,8 @@ MODULES = {
             "FrankaSimHW.hold_position", "FrankaSimHW._update_mode", "FrankaSimHW._impedance",
         ),
         note="the safety paths only: writing a command, reflexes, holding and braking, the stopping check, "
-        "torque-rate limiting and clamping, mode switching, the moving check, error recovery",
+        "torque-rate limiting and clamping, mode switching, the moving check, error recovery, collision "
+        "reflexes (against the tests of its joint and Cartesian interfaces and of its state)",
     ),
 }
 
@@ -130,6 +131,8 @@ _EXACT_TOL = ("precision only: an error exactly equal to the tolerance (to the l
               "given one more iteration by the other")
 _DEADLINE_AGAIN = ("the caller checks the deadline again before any further attempt, so a descent that ran out of "
                    "time ends the solve as TIMED_OUT whatever flag it returned")
+_INFOS_HAVE_NAMES = ("the stop list holds ControllerInfo objects (RobotHW.do_switch; the manager passes its infos), "
+                     "which always have a name: the getattr default is never used")
 EQUIVALENT: dict = {
     "fci": [
         ("check_joint_command", "dtype=float", "dtype=None", _FLOAT_ARGS),
@@ -285,7 +288,10 @@ EQUIVALENT: dict = {
         ("FrankaSimHW._hold_cycle", "np.where(room > 1e-12,", "np.where(room >= 1e-12,", "precision only: at "
          "a room of exactly 1e-12 rad the brake needed is v^2/2e-12 per second, which stops every |v| > 2e-9 rad/s "
          "in one period, as the infinite one does"),
-        ("FrankaSimHW._hold_cycle", "self._apply(tau, g)", "self._apply(tau, None)", "_apply does not use g"),
+        ("FrankaSimHW.*", "self._apply(tau, g)", "self._apply(tau, None)", "_apply does not use g"),
+        ("FrankaSimHW.write", "fci.check_torque(tau_eff, self._tau_cmd_last, self.limits, self.dt)",
+         "self.limits, ))", "self.dt is check_torque's default, the FCI's 1 ms: FrankaSimHW makes its simulation "
+         "with dt = fci.DT (nothing passes it another)"),
         ("FrankaSimHW._hold_cycle", "room = np.where(v > 0,", "room = np.where(v >= 0,", "only a joint at rest "
          "(v == 0) changes side, and its room enters only v^2/2room = 0 (or the inf of no room): it stays at rest"),
         ("FrankaSimHW._check_stopping", "ub = q_n + dq_n * np.abs(dq_n) * self._half_inv_a",
@@ -297,6 +303,14 @@ EQUIVALENT: dict = {
         ("FrankaSimHW._check_stopping", "if stop[i] > self._q_hi[i] else", "if stop[i] >= self._q_hi[i] else",
          "reached only for a joint in bad, whose stop is > q_hi or < q_lo (< q_hi), never exactly q_hi: >= picks the "
          "same limit"),
+        ("FrankaSimHW.do_switch", 'getattr(info, "name", info)', 'getattr(info, "name", None)', _INFOS_HAVE_NAMES),
+        ("FrankaSimHW.do_switch", 'getattr(info, "name", info)', 'getattr(info, "name", )', _INFOS_HAVE_NAMES),
+        ("FrankaSimHW._update_mode", "self._holding = False", "self._holding = None", "_holding is only tested "
+         "for truth"),
+        ("FrankaSimHW.write", "cartesian_impedance = False", "cartesian_impedance = None", "only tested for truth"),
+        ("FrankaSimHW.write", "tau_eff = None", 'tau_eff = ""', "in a mode without torque commands the mutant stores "
+         "np.array('') as the last torque command, which only the torque modes read, and every way into one "
+         "resets it first (_resync: a mode change outside a reflex, error recovery)"),
         ("FrankaSimHW._impedance", "g = None", 'g = ""', "its one use is _apply(tau, g), which does not use g "
          "(tau_J_d is derived from the applied torque when the state is read)"),
         ("FrankaSimHW._check_stopping", "bad = (stop > self._q_hi) | (stop < self._q_lo)", "(stop >= self._q_hi)",
@@ -384,24 +398,7 @@ def prepare(name: str, mod: Module, fast: bool = True, work: str = "") -> str:
             os.symlink(os.path.join(ROOT, entry), os.path.join(work, entry))
     _no_mutate_log_calls(os.path.join(work, "src", PKG, mod.path))
     _patch_conftest(work, fast)
-    toml = [
-        "[tool.mutmut]",
-        'source_paths = ["src"]',
-        f'only_mutate = ["src/{PKG}/{mod.path}"]',
-        "pytest_add_cli_args_test_selection = [" + ", ".join(f'"test/unit/{t}"' for t in mod.tests) + "]",
-        'pytest_add_cli_args = ["-p", "no:cacheprovider", "--hypothesis-seed=0", "-q"'
-        + "".join(f', "--deselect", "test/unit/{d}"' for d in mod.deselect) + "]",
-        "also_copy = [" + ", ".join(f'"{e}"' for e in DATA if os.path.exists(os.path.join(ROOT, e))) + "]",
-        "use_git_change_detection = false",
-        f"timeout_multiplier = {MUTATION_TIMEOUT_MULTIPLIER}",
-        "",
-        "[tool.pytest.ini_options]",
-        'testpaths = ["test/unit"]',
-        "timeout = 300",
-        "",
-    ]
-    with open(os.path.join(work, "pyproject.toml"), "w", encoding="utf-8") as fh:
-        fh.write("\n".join(toml))
+    _write_toml(work, mod)
     return work
 
 
@@ -456,6 +453,28 @@ def pytest_collection_modifyitems(session, config, items):
             duration = _json.load(fh).get("duration_by_test", {})
         items.sort(key=lambda item: duration.get(item.nodeid, 0.0))
 """
+
+
+def _write_toml(work: str, mod: Module) -> None:
+    """pyproject.toml configuring mutmut for the module (its tests as listed in MODULES now)."""
+    toml = [
+        "[tool.mutmut]",
+        'source_paths = ["src"]',
+        f'only_mutate = ["src/{PKG}/{mod.path}"]',
+        "pytest_add_cli_args_test_selection = [" + ", ".join(f'"test/unit/{t}"' for t in mod.tests) + "]",
+        'pytest_add_cli_args = ["-p", "no:cacheprovider", "--hypothesis-seed=0", "-q"'
+        + "".join(f', "--deselect", "test/unit/{d}"' for d in mod.deselect) + "]",
+        "also_copy = [" + ", ".join(f'"{e}"' for e in DATA if os.path.exists(os.path.join(ROOT, e))) + "]",
+        "use_git_change_detection = false",
+        f"timeout_multiplier = {MUTATION_TIMEOUT_MULTIPLIER}",
+        "",
+        "[tool.pytest.ini_options]",
+        'testpaths = ["test/unit"]',
+        "timeout = 300",
+        "",
+    ]
+    with open(os.path.join(work, "pyproject.toml"), "w", encoding="utf-8") as fh:
+        fh.write("\n".join(toml))
 
 
 def _patch_conftest(work: str, fast: bool = True) -> None:
@@ -524,6 +543,21 @@ def _line_of(source_lines: list, text: str, near: int) -> int:
     hits = [i + 1 for i, ln in enumerate(source_lines) if ln.strip() == text]
     after = [h for h in hits if h >= near]
     return (after or hits or [0])[0]
+
+
+def _line_in_diff(diff: str, source_lines: list, text: str, function_line: int) -> int:
+    """Source line of the mutation from mutmut's diff of the function (its hunk counts lines from the
+    ``def``): tells apart equal lines of one function; 0 if it does not match the source."""
+    m = re.search(r"^@@ -(\d+)", diff, re.M)
+    if not m or not function_line:
+        return 0
+    ctx = 0
+    for ln in diff[m.end():].splitlines()[1:]:
+        if ln.startswith("-"):
+            break
+        ctx += 1
+    line = function_line + int(m.group(1)) - 1 + ctx
+    return line if 0 < line <= len(source_lines) and source_lines[line - 1].strip() == text else 0
 
 
 def _function_line(source_lines: list, key: str) -> int:
@@ -652,18 +686,23 @@ def recheck_fresh(name: str, mod: Module, last: dict, only: tuple = (), jobs: in
 
 
 def recheck(name: str, mod: Module, only: tuple = (), jobs: int = 1) -> None:
-    """Run the surviving mutants of the last run of ``name`` (and those no test reached) again, against the
-    tests as they are now (tests are only ever added, so what was killed stays killed); the results are merged."""
+    """Run the surviving mutants of the last run of ``name`` not listed as equivalent (and those no test
+    reached) again, against the tests as they are now (tests are only ever added, so what was killed stays
+    killed); the results are merged."""
     work = os.path.join(SCRATCH, name)
     statuses = load_statuses(work, mod)
     keys = [k for k, s in statuses.items() if s in ("survived", "no tests") and selected(mod, function_key(k))
             and (not only or any(fnmatch.fnmatchcase(function_key(k), p) for p in only))]
+    # the survivors listed as equivalent survive whatever the tests: only the others are run
+    keys = [k for k, d in diffs(work, keys).items()
+            if not equivalence(name, dict(zip(("before", "after"), mutated_line(d)), function=function_key(k)))]
     print(f"== mutation: {name}: rechecking {len(keys)} survivors against the current tests", flush=True)
     if not keys:
         return
     shutil.copytree(os.path.join(ROOT, "test", "unit"), os.path.join(work, "test", "unit"), dirs_exist_ok=True,
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     _patch_conftest(work, fast=False)
+    _write_toml(work, mod)  # the module's tests as listed now (a test file may have been added)
     meta = os.path.join(work, "mutants", "src", PKG, mod.path + ".meta")
     with open(meta, encoding="utf-8") as fh:
         before = json.load(fh)["exit_code_by_key"]
@@ -766,9 +805,10 @@ def run_module(name: str, mod: Module, jobs: int, collect_only: bool = False, re
     for key, diff in diffs(work, keys).items():
         before, after = mutated_line(diff)
         first = before.split(" / ")[0]
+        fline = _function_line(source_lines, function_key(key))
         survivors.append({
             "mutant": key.rsplit("__mutmut_", 1)[-1], "function": function_key(key), "status": statuses[key],
-            "line": _line_of(source_lines, first, _function_line(source_lines, function_key(key))),
+            "line": _line_in_diff(diff, source_lines, first, fline) or _line_of(source_lines, first, fline),
             "before": before, "after": after,
         })
     return {
@@ -827,10 +867,10 @@ def write_report(results: dict) -> None:
         "the mutants whose tests are quickest first, so a partial run's score is that of those (the mutants left",
         "are those of the functions the slow tests reach): it says nothing of the mutants not run. A stopped",
         "run goes on where it stopped with `make mutation MODULE=x MUTATION_ARGS=--resume`; the survivors of a",
-        "run are run again against the current tests with `MUTATION_ARGS=--recheck` (`--only FUNCTION` for some);",
-        "when the scratch copy of the last run is gone (another machine) `--recheck` makes a fresh one and runs",
-        "the survivors listed in `docs/mutation-results.json` that are not equivalent (found again by function",
-        "and mutated line).",
+        "run not listed as equivalent are run again against the current tests with `MUTATION_ARGS=--recheck`",
+        "(`--only FUNCTION` for some); when the scratch copy of the last run is gone (another machine)",
+        "`--recheck` makes a fresh one and runs those listed in `docs/mutation-results.json` (found again by",
+        "function and mutated line).",
         "",
         "Run configuration (since 2026-12-25; the same tests, sooner): every mutant runs the tests that reach its",
         "function quickest first (mutmut's measured durations; it stops at the first failure), and property",

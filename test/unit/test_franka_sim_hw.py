@@ -1214,3 +1214,199 @@ def test_a_motion_started_beyond_the_hold_band_starts_at_its_edge_at_rest(make_h
     assert np.all(rs.dq_d == 0.0) and np.all(rs.ddq_d == 0.0)
     for _ in range(100):
         assert drv.cycle(expected) == []
+
+
+@pytest.mark.parametrize("iface", [POSITION_JOINT_INTERFACE, VELOCITY_JOINT_INTERFACE, EFFORT_JOINT_INTERFACE])
+def test_a_controller_that_has_not_commanded_yet_holds_the_arm(make_hw, iface):
+    """A controller starting a motion begins from commands reset at the switch (position := the measured
+    q, velocity := 0, effort := 0), not from what the one before it left there: the arm stays put and
+    nothing is a reflex while the new one writes no command."""
+    hw = make_hw()
+    first = Driver(hw, iface, name="first")
+    base = first.start()
+    for k in range(100):  # the first controller moves joint 1 (0.05 rad, 0.5 rad/s or 0.5 Nm)
+        cmd = {POSITION_JOINT_INTERFACE: base + np.r_[0.05 * min(k / 99.0, 1.0), np.zeros(6)],
+               VELOCITY_JOINT_INTERFACE: np.r_[0.5, np.zeros(6)],
+               EFFORT_JOINT_INTERFACE: np.r_[0.5, np.zeros(6)]}[iface]
+        assert first.cycle(cmd) == []
+    first.stop()
+    for _ in range(500):  # braked to rest and held
+        hw.read(0, DT)
+        assert hw.write(0, DT) == []
+        hw.step()
+    second = Driver(hw, iface, name="second")
+    q0 = second.start()
+    for _ in range(300):
+        hw.read(0, DT)
+        assert hw.write(0, DT) == []  # no command written by the second controller
+        hw.step()
+    hw.read(0, DT)
+    assert not hw.in_reflex
+    assert np.max(np.abs(hw.robot_state.q - q0)) < 1e-3 and np.max(np.abs(hw.robot_state.dq)) < 1e-2
+
+
+def test_19_lost_packets_right_after_an_effort_controller_starts_are_bridged(make_hw):
+    """The lost-packet count of torque control starts at 0 with the controller: its first 19 packets
+    lost in a row hold the (zero) torque, the 20th lost is the reflex."""
+    hw = make_hw()
+    first = Driver(hw, EFFORT_JOINT_INTERFACE, name="first")
+    first.start()
+    for _ in range(5):
+        assert _effort_cycle(hw, first, np.zeros(7), lost=True) == []
+    first.stop()
+    for _ in range(300):
+        hw.read(0, DT)
+        assert hw.write(0, DT) == []
+        hw.step()
+    drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+    drv.start()
+    for _ in range(19):
+        assert _effort_cycle(hw, drv, np.zeros(7), lost=True) == []
+    out = _effort_cycle(hw, drv, np.zeros(7), lost=True)
+    assert [v.flag for v in out] == ["communication_constraints_violation"]
+
+
+def test_stopping_a_controller_already_aborted_is_harmless(make_hw):
+    """The manager stops a controller that hold_position has already dropped (it was aborted): nothing
+    changes, the arm stays held."""
+    hw = make_hw()
+    drv = Driver(hw)
+    drv.start()
+    hw.hold_position(drv.info.claimed_resources)
+    assert hw.active_mode is None
+    drv.stop()
+    assert hw.active_mode is None
+    for _ in range(100):
+        hw.read(0, DT)
+        assert hw.write(0, DT) == []
+        hw.step()
+
+
+def test_starting_a_reader_mid_motion_leaves_the_motion_alone(make_hw):
+    """Starting a controller that only reads (joint states, robot state) while a position controller moves
+    the arm does not restart the motion: the desired state goes on without a step."""
+    hw = make_hw()
+    pos = Driver(hw, name="pos")
+    base = pos.start()
+    s, _ = trapezoid(1.0, 0.5, 5.0)
+    for k in range(300):
+        assert pos.cycle(base - np.r_[s(k * DT), np.zeros(6)]) == []
+    hw.read(0, DT)
+    q_d = hw.robot_state.q_d[0]
+    hw.do_switch([info("reader", JOINT_STATE_INTERFACE), info("state", FRANKA_STATE_INTERFACE, joints=["panda_robot"])],
+                 [])
+    for k in range(300, 310):
+        assert pos.cycle(base - np.r_[s(k * DT), np.zeros(6)]) == []
+        assert hw.robot_state.dq_d[0] == pytest.approx(-0.5, abs=0.01)
+        assert abs(hw.robot_state.q_d[0] - q_d) <= 0.5 * DT * 1.05
+        q_d = hw.robot_state.q_d[0]
+
+
+def test_a_controller_replacing_another_in_one_switch_starts_from_the_measured_state(make_hw):
+    """Stop A and start B (the same interface) in one switch: B's motion starts from the measured state at
+    rest, not from A's desired state (here the arm was moved away from it, as a push would: the state
+    set in the simulation)."""
+    hw = make_hw()
+    a = Driver(hw, name="a")
+    base = a.start()
+    for _ in range(50):
+        assert a.cycle(base) == []
+    q = base.copy()
+    q[0] += 0.01
+    hw.sim.set_state(q, np.zeros(7))
+    b = Driver(hw, name="b")
+    hw.read(0, DT)
+    hw.do_switch([b.info], [a.info])
+    hw.read(0, DT)
+    rs = hw.robot_state
+    assert np.array_equal(rs.q_d, q) and np.all(rs.dq_d == 0.0)
+    for _ in range(100):  # B holds it there
+        assert b.cycle(q) == []
+    assert abs(hw.robot_state.q[0] - q[0]) < 1e-4
+
+
+def test_ending_the_torque_part_of_a_combined_control_restarts_at_the_measured_state(make_hw):
+    """Position + effort controllers: the torque moves the arm, the motion generator only its desired state.
+    When the effort controller stops, position control goes on from where the arm is, at rest (not from
+    the motion generator's sample, 0.1 rad away)."""
+    hw = make_hw()
+    pos = Driver(hw, name="pos")
+    eff = Driver(hw, EFFORT_JOINT_INTERFACE, name="eff")
+    hw.read(0, DT)
+    hw.do_switch([pos.info, eff.info], [])
+    base = hw.robot_state.q.copy()
+    cmd = base.copy()
+    for k in range(300):
+        cmd[0] = base[0] + 0.1 * (1 - math.cos(math.pi * k / 300)) / 2
+        for h in eff.handles:
+            h.set_command(0.0)
+        assert pos.cycle(cmd) == []
+    hw.read(0, DT)
+    assert hw.robot_state.q_d[0] == pytest.approx(base[0] + 0.1, abs=1e-3)
+    hw.do_switch([], [eff.info])
+    assert hw.active_mode == "position" and not hw.effort_combined
+    hw.read(0, DT)
+    rs = hw.robot_state
+    assert np.array_equal(rs.q_d, rs.q) and np.all(rs.dq_d == 0.0)
+    assert abs(rs.q_d[0] - base[0]) < 1e-5
+
+
+def test_stopping_a_moving_controller_brakes_from_the_desired_state_it_tracked(make_hw):
+    """As a reflex does: the stop's hold continues the desired trajectory (braking at most at ddq_max),
+    not the measured state (which lags it without the mass feedforward)."""
+    hw = make_hw(mass_feedforward=False)
+    drv = Driver(hw)
+    base = drv.start()
+    _drive_joint1_fast(drv, base)
+    q_d, dq_d = hw.robot_state.q_d.copy(), hw.robot_state.dq_d.copy()
+    assert dq_d[0] > 1.0 and np.abs(hw.robot_state.q - q_d).max() > 1e-4
+    drv.stop()
+    assert hw.write(0, DT) == []
+    hw.step()
+    hw.read(0, DT)
+    after_q, after_dq = hw.robot_state.q_d, hw.robot_state.dq_d
+    step = np.array(FCI_LIMITS.ddq_max) * DT
+    assert np.all(np.abs(after_dq - dq_d) <= step * (1 + 1e-9)) and 0.0 < after_dq[0] < dq_d[0]
+    np.testing.assert_allclose(after_q, q_d + after_dq * DT, rtol=0, atol=1e-12)
+
+
+def test_torque_control_reports_the_measured_state_as_the_desired_one(make_hw):
+    """Torque control has no motion generator: the desired state of a cycle is the state measured in it
+    (q_d = q, dq_d = dq, ddq_d = 0), read back in the next cycle."""
+    hw = make_hw()
+    drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+    drv.start()
+    tau = np.r_[np.zeros(6), 0.02]
+    for _ in range(50):
+        hw.read(0, DT)
+        q, dq = hw.robot_state.q.copy(), hw.robot_state.dq.copy()
+        assert drv.finish_cycle(tau) == []
+        hw.read(0, DT)
+        rs = hw.robot_state
+        assert np.array_equal(rs.q_d, q) and np.array_equal(rs.dq_d, dq) and np.all(rs.ddq_d == 0.0)
+    assert hw.robot_state.dq[6] > 0.05  # and the torque moved the joint
+
+
+def test_combined_control_adds_the_torque_to_gravity_and_reports_the_generators_sample(make_hw):
+    """Position + effort (libfranka's control(torque, motion generator)): the torque, on top of gravity,
+    moves the arm (joint 7 turns the way it pushes); the desired state reported is the motion generator's
+    sample (its velocity and acceleration consistent)."""
+    hw = make_hw()
+    drv = Driver(hw, POSITION_JOINT_INTERFACE, extra=(EFFORT_JOINT_INTERFACE,))
+    base = drv.start()
+    tau = np.r_[np.zeros(6), 0.02]
+    prev = None
+    for k in range(150):
+        cmd = base.copy()
+        cmd[0] = base[0] + 0.1 * (1 - math.cos(math.pi * k / 150)) / 2
+        hw.read(k * DT, DT)
+        rs = hw.robot_state
+        assert np.all(np.isfinite(rs.q_d)) and np.all(np.isfinite(rs.dq_d)) and np.all(np.isfinite(rs.ddq_d))
+        if prev is not None:
+            np.testing.assert_allclose(rs.ddq_d, (rs.dq_d - prev) / DT, rtol=1e-6, atol=1e-6)
+        prev = rs.dq_d.copy()
+        assert drv.finish_cycle(cmd, extra_cmds=[tau]) == []
+    hw.read(0, DT)
+    rs = hw.robot_state
+    assert rs.dq_d[0] > 0.0 and rs.q_d[0] > base[0] + 0.05  # the generator's sample
+    assert rs.q[6] > base[6] + 0.01 and rs.dq[6] > 0.05  # the torque turned joint 7 forward

@@ -401,3 +401,23 @@ def test_a_push_with_a_payload_is_still_measured(rig):
     r.force = f
     r.cycle(1000)
     np.testing.assert_allclose(r.hw.robot_state.O_F_ext_hat_K[:3], -f, atol=0.5)
+
+
+def test_a_collision_found_in_the_cycle_its_controller_stops_is_no_reflex(rig):
+    """The manager applies a stop between read and write: a collision that read found in that very cycle
+    is no reflex (the stop's hold brakes the arm already, as a hold after a reflex would)."""
+    r = rig()
+    hw = r.hw
+    hw.set_collision_behavior(CollisionBehavior.from_nominal([100] * 7, [100] * 7, [5] * 6, [10] * 6))
+    r.start_position_controller()
+    assert r.cycle(100) == []
+    r.force = np.array([0.0, 0.0, -15.0])
+    for _ in range(300):
+        assert r.cycle(1) == []
+        if hw.robot_state.cartesian_collision.any():  # read found it: write would be the reflex
+            break
+    else:
+        pytest.fail("the push was never a collision")
+    r.stop_position_controller()
+    assert hw.write(r.k * DT, DT) == []
+    assert not hw.in_reflex and hw.robot_state.robot_mode != RobotMode.REFLEX
