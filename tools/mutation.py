@@ -75,7 +75,7 @@ MODULES = {
     ),
     "franka_sim_hw": Module(
         "hardware/franka_sim_hw.py",
-        ("test_franka_sim_hw.py", "test_compiled_kernels.py"),
+        ("test_franka_sim_hw.py", "test_cartesian_interfaces.py", "test_franka_state.py", "test_compiled_kernels.py"),
         functions=(
             "_track_joint", "_estimate_residual", "FrankaSimHW._track_compiled", "FrankaSimHW._estimate_external",
             "braking_distance", "FrankaSimHW.write", "FrankaSimHW._hold_cycle", "FrankaSimHW._check_stopping",
@@ -86,7 +86,8 @@ MODULES = {
         ),
         deselect=(_COMPILES,),
         note="the safety paths only: writing a command, reflexes, holding and braking, the stopping check, "
-        "torque-rate limiting and clamping, mode switching, the moving check, error recovery; and the compiled "
+        "torque-rate limiting and clamping, mode switching, the moving check, error recovery, collision reflexes "
+        "(against the tests of its joint and Cartesian interfaces and of its state); and the compiled "
         "tracking cycle and external-torque step (run as Python, FRANKA_PI_JIT=0)",
     ),
     "rigid_body": Module(
@@ -149,6 +150,8 @@ _EXACT_TOL = ("precision only: an error exactly equal to the tolerance (to the l
               "given one more iteration by the other")
 _DEADLINE_AGAIN = ("the caller checks the deadline again before any further attempt, so a descent that ran out of "
                    "time ends the solve as TIMED_OUT whatever flag it returned")
+_INFOS_HAVE_NAMES = ("the stop list holds ControllerInfo objects (RobotHW.do_switch; the manager passes its infos), "
+                     "which always have a name: the getattr default is never used")
 EQUIVALENT: dict = {
     "fci": [
         ("check_joint_command", "dtype=float", "dtype=None", _FLOAT_ARGS),
@@ -244,6 +247,18 @@ EQUIVALENT: dict = {
          "== the final brake's start"),
         ("Plan1D.__init__", "if segments and v != 0.0 and dist > 0.0:", "if segments and v != 0.0 or dist > 0.0:",
          "without segments v is v0 == 0 (a joint not at rest gets a brake segment), and v == 0 makes dist 0"),
+        ("VelocityRamp.set_command", "self._announced[idx] = False", "self._announced[idx] = None", _NONE_IS_FALSE),
+        ("VelocityRamp.step", "limited = False", "limited = None", "None is false where limited is tested, and "
+         "stored into the bool array self.limited it is False"),
+        ("VelocityRamp.step", "dtype=float", "dtype=None", _FLOAT_ARGS),
+        ("VelocityRamp.step", "dtype=float", ", )", _FLOAT_ARGS),
+        ("VelocityRamp.step", "(math.isfinite(period) and period > 0.0) else 0.0",
+         "(math.isfinite(period) and period >= 0.0) else 0.0", "a period of 0.0 (or -0.0) gives dt = 0 either way: "
+         "+0.0 and -0.0 compute the same (no ramp step, no limit braking as dt > 0 is false, the clock unchanged)"),
+        ("VelocityRamp.step", "if abs(want - v) <= aT:", "if abs(want - v) < aT:", "precision only: at |want - v| "
+         "== aT exactly the mutant steps v + copysign(aT, want - v), which is want up to the rounding of want - v "
+         "(measured over 200000 random pairs: 37 % differ, by at most 1 ulp of max(|v|, |want|)), exactly want when "
+         "want is 0; the next cycle lands on want exactly"),
         ("_cruise_for_duration", "if r * v0 <= 0.0 or", "if r * v0 < 0.0 or", _SAME_SIGN),
         ("_cruise_for_duration", "v0 * v0 / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)",
          "v0 * v0 / (2.0 * amax) >= abs(r) * (1.0 + _STOP_SLACK)", _STOP_BOUNDARY),
@@ -255,6 +270,8 @@ EQUIVALENT: dict = {
         ("PandaKinematics._lm", "timed_out = True", "timed_out = ", _DEADLINE_AGAIN),
         ("PandaKinematics._lm", "if ep <= tol_p and er <= tol_r:", "if ep < tol_p and er <= tol_r:", _EXACT_TOL),
         ("PandaKinematics._lm", "if ep <= tol_p and er <= tol_r:", "if ep <= tol_p and er < tol_r:", _EXACT_TOL),
+        ("PandaKinematics._lm", "stall = stall + 1 if E_new > 0.999 * E else 0", "if E_new >= 0.999 * E else 0",
+         "precision only: differs only for an iteration that lowers E by exactly 0.1 % to the last bit"),
         ("matrix_to_quaternion", "if tr > 0.0:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[1, 1] > R[2, 2]:", "", _SHEPPERD),
@@ -290,7 +307,10 @@ EQUIVALENT: dict = {
         ("FrankaSimHW._hold_cycle", "np.where(room > 1e-12,", "np.where(room >= 1e-12,", "precision only: at "
          "a room of exactly 1e-12 rad the brake needed is v^2/2e-12 per second, which stops every |v| > 2e-9 rad/s "
          "in one period, as the infinite one does"),
-        ("FrankaSimHW._hold_cycle", "self._apply(tau, g)", "self._apply(tau, None)", "_apply does not use g"),
+        ("FrankaSimHW.*", "self._apply(tau, g)", "self._apply(tau, None)", "_apply does not use g"),
+        ("FrankaSimHW.write", "fci.check_torque(tau_eff, self._tau_cmd_last, self.limits, self.dt)",
+         "self.limits, ))", "self.dt is check_torque's default, the FCI's 1 ms: FrankaSimHW makes its simulation "
+         "with dt = fci.DT (nothing passes it another)"),
         ("FrankaSimHW._hold_cycle", "room = np.where(v > 0,", "room = np.where(v >= 0,", "only a joint at rest "
          "(v == 0) changes side, and its room enters only v^2/2room = 0 (or the inf of no room): it stays at rest"),
         ("FrankaSimHW._check_stopping", "ub = q_n + dq_n * np.abs(dq_n) * self._half_inv_a",
@@ -299,6 +319,19 @@ EQUIVALENT: dict = {
          "which gives the same answer"),
         ("FrankaSimHW._check_stopping", "(ub <= self._q_hi) & (ub >= self._q_lo)", "(ub < self._q_hi)", _FAST_PATH),
         ("FrankaSimHW._check_stopping", "(ub <= self._q_hi) & (ub >= self._q_lo)", "(ub > self._q_lo)", _FAST_PATH),
+        ("FrankaSimHW._check_stopping", "if stop[i] > self._q_hi[i] else", "if stop[i] >= self._q_hi[i] else",
+         "reached only for a joint in bad, whose stop is > q_hi or < q_lo (< q_hi), never exactly q_hi: >= picks the "
+         "same limit"),
+        ("FrankaSimHW.do_switch", 'getattr(info, "name", info)', 'getattr(info, "name", None)', _INFOS_HAVE_NAMES),
+        ("FrankaSimHW.do_switch", 'getattr(info, "name", info)', 'getattr(info, "name", )', _INFOS_HAVE_NAMES),
+        ("FrankaSimHW._update_mode", "self._holding = False", "self._holding = None", "_holding is only tested "
+         "for truth"),
+        ("FrankaSimHW.write", "cartesian_impedance = False", "cartesian_impedance = None", "only tested for truth"),
+        ("FrankaSimHW.write", "tau_eff = None", 'tau_eff = ""', "in a mode without torque commands the mutant stores "
+         "np.array('') as the last torque command, which only the torque modes read, and every way into one "
+         "resets it first (_resync: a mode change outside a reflex, error recovery)"),
+        ("FrankaSimHW._impedance", "g = None", 'g = ""', "its one use is _apply(tau, g), which does not use g "
+         "(tau_J_d is derived from the applied torque when the state is read)"),
         ("FrankaSimHW._check_stopping", "bad = (stop > self._q_hi) | (stop < self._q_lo)", "(stop >= self._q_hi)",
          "precision only: differs for a stop exactly on the limit to the last bit"),
         ("FrankaSimHW._check_stopping", "bad = (stop > self._q_hi) | (stop < self._q_lo)", "(stop <= self._q_lo)",
@@ -383,10 +416,10 @@ def _devel_package() -> str:
     raise SystemExit("mutation: the generated messages were not found on PYTHONPATH: run me inside ./env.sh")
 
 
-def prepare(name: str, mod: Module) -> str:
+def prepare(name: str, mod: Module, fast: bool = True, work: str = "") -> str:
     """A fresh scratch project for one module: its own copy of src/ (with the generated messages),
     test/unit, the data files, and a pyproject.toml configuring mutmut for that module."""
-    work = os.path.join(SCRATCH, name)
+    work = work or os.path.join(SCRATCH, name)
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(os.path.join(work, "test"))
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
@@ -400,7 +433,66 @@ def prepare(name: str, mod: Module) -> str:
         if os.path.exists(os.path.join(ROOT, entry)):
             os.symlink(os.path.join(ROOT, entry), os.path.join(work, entry))
     _no_mutate_log_calls(os.path.join(work, "src", PKG, mod.path))
-    _patch_conftest(work)
+    _patch_conftest(work, fast)
+    _write_toml(work, mod)
+    return work
+
+
+#: Property tests get at most this many examples in a module's run (``make test`` keeps their own counts,
+#: and a ``--recheck`` of the survivors runs them in full): fewer examples can only let a mutant survive,
+#: never kill one, so the score of a run is a lower bound of the full-count score.
+MUTATION_MAX_EXAMPLES = 10
+
+#: A mutant is killed by timeout when its worker has used (estimated test time + 1 s) * 2 * this much CPU
+#: time (mutmut's default 15, i.e. 30x the unmutated tests: a mutant that makes a test loop until its
+#: bound then held a worker for minutes); 10x is still far beyond the slowdown of any surviving mutant.
+MUTATION_TIMEOUT_MULTIPLIER = 5.0
+
+_CONFTEST_RUN = f"""
+
+# -- added by tools/mutation.py for a module's run (not in the repository) --
+import hypothesis as _hypothesis
+
+_MUTATION_MAX_EXAMPLES = {MUTATION_MAX_EXAMPLES}
+_settings_init = _hypothesis.settings.__init__
+
+
+def _capped_settings_init(self, parent=None, **kw):
+    if isinstance(kw.get("max_examples"), int) and kw["max_examples"] > _MUTATION_MAX_EXAMPLES:
+        kw["max_examples"] = _MUTATION_MAX_EXAMPLES
+    _settings_init(self, parent, **kw)
+
+
+_hypothesis.settings.__init__ = _capped_settings_init
+_hypothesis.settings.register_profile("mutation", deadline=None, max_examples=_MUTATION_MAX_EXAMPLES)
+_hypothesis.settings.load_profile("mutation")
+"""
+
+_CONFTEST_ALWAYS = """
+
+# -- added by tools/mutation.py (not in the repository) --
+from hypothesis import settings as _settings
+
+if "mutation" not in _settings._profiles:
+    _settings.register_profile("mutation", deadline=None)
+    _settings.load_profile("mutation")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    # Quickest tests first (mutmut's measured durations; mutmut stops at the first failure): a mutant
+    # is killed by the same tests, sooner.
+    import json as _json
+    import os as _os
+
+    if _os.path.exists("mutmut-stats.json"):
+        with open("mutmut-stats.json", encoding="utf-8") as fh:
+            duration = _json.load(fh).get("duration_by_test", {})
+        items.sort(key=lambda item: duration.get(item.nodeid, 0.0))
+"""
+
+
+def _write_toml(work: str, mod: Module) -> None:
+    """pyproject.toml configuring mutmut for the module (its tests as listed in MODULES now)."""
     toml = [
         "[tool.mutmut]",
         'source_paths = ["src"]',
@@ -410,6 +502,7 @@ def prepare(name: str, mod: Module) -> str:
         + "".join(f', "--deselect", "test/unit/{d}"' for d in mod.deselect) + "]",
         "also_copy = [" + ", ".join(f'"{e}"' for e in DATA if os.path.exists(os.path.join(ROOT, e))) + "]",
         "use_git_change_detection = false",
+        f"timeout_multiplier = {MUTATION_TIMEOUT_MULTIPLIER}",
         "",
         "[tool.pytest.ini_options]",
         'testpaths = ["test/unit"]',
@@ -418,14 +511,14 @@ def prepare(name: str, mod: Module) -> str:
     ]
     with open(os.path.join(work, "pyproject.toml"), "w", encoding="utf-8") as fh:
         fh.write("\n".join(toml))
-    return work
 
 
-def _patch_conftest(work: str) -> None:
-    """Mutmut's trampolines make every call slower: no hypothesis deadline turns that into a failure."""
+def _patch_conftest(work: str, fast: bool = True) -> None:
+    """Mutmut's trampolines make every call slower: no hypothesis deadline turns that into a failure.
+    Every mutant runs its tests quickest first; ``fast`` (a module's run, not a recheck) caps the
+    property tests' examples at MUTATION_MAX_EXAMPLES."""
     with open(os.path.join(work, "test", "unit", "conftest.py"), "a", encoding="utf-8") as fh:
-        fh.write("\n\nfrom hypothesis import settings as _settings\n\n"
-                 "_settings.register_profile('mutation', deadline=None)\n_settings.load_profile('mutation')\n")
+        fh.write((_CONFTEST_RUN if fast else "") + _CONFTEST_ALWAYS)
 
 
 def _no_mutate_log_calls(path: str) -> None:
@@ -491,6 +584,21 @@ def _line_of(source_lines: list, text: str, near: int) -> int:
     return (after or hits or [0])[0]
 
 
+def _line_in_diff(diff: str, source_lines: list, text: str, function_line: int) -> int:
+    """Source line of the mutation from mutmut's diff of the function (its hunk counts lines from the
+    ``def``): tells apart equal lines of one function; 0 if it does not match the source."""
+    m = re.search(r"^@@ -(\d+)", diff, re.M)
+    if not m or not function_line:
+        return 0
+    ctx = 0
+    for ln in diff[m.end():].splitlines()[1:]:
+        if ln.startswith("-"):
+            break
+        ctx += 1
+    line = function_line + int(m.group(1)) - 1 + ctx
+    return line if 0 < line <= len(source_lines) and source_lines[line - 1].strip() == text else 0
+
+
 def _function_line(source_lines: list, key: str) -> int:
     """Line of ``def name`` of a key 'Class.method' or 'function' (inside its class when it has one)."""
     cls, _, name = key.rpartition(".")
@@ -537,23 +645,107 @@ def _jobs(work: str, default: int) -> int:
         return int(fh.read())
 
 
-def recheck(name: str, mod: Module, only: tuple = ()) -> None:
-    """Run the surviving mutants of the last run of ``name`` (and those no test reached) again, against the
-    tests as they are now (tests are only ever added, so what was killed stays killed); the results are merged."""
+_GENERATE = """
+import os
+from mutmut.__main__ import create_mutants, store_lines_covered_by_tests
+from mutmut.configuration import config, get_mutants_dir
+from mutmut.mutation.trampoline import set_mutant_under_test
+from mutmut.utils.file_utils import copy_also_copy_files, copy_src_dir, setup_source_paths
+set_mutant_under_test("mutant_generation")
+config()
+os.makedirs(get_mutants_dir(), exist_ok=True)
+copy_src_dir()
+copy_also_copy_files()
+setup_source_paths()
+store_lines_covered_by_tests()
+create_mutants(1)
+"""
+
+
+def _meta_path(work: str, mod: Module) -> str:
+    return os.path.join(work, "mutants", "src", PKG, mod.path + ".meta")
+
+
+def recheck_fresh(name: str, mod: Module, last: dict, only: tuple = (), jobs: int = 1) -> dict:
+    """The survivors listed in the last result of ``name`` (not those listed as equivalent) run again against
+    the current tests when that run's scratch copy is gone (another machine): a fresh scratch copy, its
+    mutants generated, those whose (function, original line, mutated line) are a listed survivor's run, and
+    the verdicts merged
+    into the last result (what was killed stays killed: tests are only added). Returns the new result."""
+    work = prepare(name, mod, fast=False, work=os.path.join(SCRATCH, name + "-recheck"))  # not a run's copy
+    subprocess.run([sys.executable, "-c", _GENERATE], cwd=work, check=True, stdout=subprocess.DEVNULL)
+    with open(_meta_path(work, mod), encoding="utf-8") as fh:
+        all_keys = [k for k in json.load(fh)["exit_code_by_key"] if selected(mod, function_key(k))]
+    # the survivors listed as equivalent survive whatever the tests: only the others are run
+    wanted = [s for s in last["survivors"] if not equivalence(name, s)
+              and (not only or any(fnmatch.fnmatchcase(s["function"], p) for p in only))]
+    by_text: dict = {}
+    for key, diff in diffs(work, all_keys).items():
+        before, after = mutated_line(diff)
+        by_text.setdefault((function_key(key), before, after), []).append(key)
+    keys, lost = [], []
+    for s in wanted:
+        found = by_text.get((s["function"], s["before"], s["after"]), [])
+        keys += found
+        if not found:
+            lost.append(s)
+    keys = sorted(set(keys))
+    print(f"== mutation: {name}: no scratch copy of the last run; rechecking {len(keys)} of its {len(wanted)} "
+          f"survivors not listed as equivalent in a fresh one ({len(lost)} no longer generated: the source changed there)", flush=True)
+    started = time.time()
+    if keys:
+        proc = mutmut(work, "run", "--max-children", str(jobs), *keys)
+        if proc.returncode != 0:
+            raise SystemExit(f"mutation: mutmut recheck failed for {name} (exit {proc.returncode})")
+    statuses = load_statuses(work, mod)
+    with open(os.path.join(ROOT, "src", PKG, mod.path), encoding="utf-8") as fh:
+        source_lines = fh.read().splitlines()
+    res = json.loads(json.dumps(last))
+    counts = res["counts"]
+    kept = []
+    for s in res["survivors"]:
+        ks = by_text.get((s["function"], s["before"], s["after"]), [])
+        new = [statuses[k] for k in ks if k in keys]
+        if new and all(v in ("killed", "timeout") for v in new):
+            counts[s["status"]] -= 1
+            counts[new[0]] = counts.get(new[0], 0) + 1
+            continue
+        if new:
+            s["status"] = new[0] if new[0] != "killed" else s["status"]
+        first = s["before"].split(" / ")[0]
+        s["line"] = _line_of(source_lines, first, _function_line(source_lines, s["function"]))
+        kept.append(s)
+    res["survivors"] = kept
+    res["counts"] = {k: v for k, v in counts.items() if v}
+    res["recheck"] = _git("rev-parse", "--short", "HEAD").stdout.strip()
+    res["recheck_seconds"] = round(time.time() - started, 1)
+    res["recheck_jobs"] = jobs
+    res["date"] = datetime.date.today().isoformat()
+    return res
+
+
+def recheck(name: str, mod: Module, only: tuple = (), jobs: int = 1) -> None:
+    """Run the surviving mutants of the last run of ``name`` not listed as equivalent (and those no test
+    reached) again, against the tests as they are now (tests are only ever added, so what was killed stays
+    killed); the results are merged."""
     work = os.path.join(SCRATCH, name)
     statuses = load_statuses(work, mod)
     keys = [k for k, s in statuses.items() if s in ("survived", "no tests") and selected(mod, function_key(k))
             and (not only or any(fnmatch.fnmatchcase(function_key(k), p) for p in only))]
+    # the survivors listed as equivalent survive whatever the tests: only the others are run
+    keys = [k for k, d in diffs(work, keys).items()
+            if not equivalence(name, dict(zip(("before", "after"), mutated_line(d)), function=function_key(k)))]
     print(f"== mutation: {name}: rechecking {len(keys)} survivors against the current tests", flush=True)
     if not keys:
         return
     shutil.copytree(os.path.join(ROOT, "test", "unit"), os.path.join(work, "test", "unit"), dirs_exist_ok=True,
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-    _patch_conftest(work)
+    _patch_conftest(work, fast=False)
+    _write_toml(work, mod)  # the module's tests as listed now (a test file may have been added)
     meta = os.path.join(work, "mutants", "src", PKG, mod.path + ".meta")
     with open(meta, encoding="utf-8") as fh:
         before = json.load(fh)["exit_code_by_key"]
-    proc = mutmut(work, "run", "--max-children", "2", *keys)
+    proc = mutmut(work, "run", "--max-children", str(jobs), *keys)
     if proc.returncode != 0:
         raise SystemExit(f"mutation: mutmut recheck failed for {name} (exit {proc.returncode})")
     # mutmut forgets every verdict when a test file changed; the others stand (tests were only added)
@@ -652,9 +844,10 @@ def run_module(name: str, mod: Module, jobs: int, collect_only: bool = False, re
     for key, diff in diffs(work, keys).items():
         before, after = mutated_line(diff)
         first = before.split(" / ")[0]
+        fline = _function_line(source_lines, function_key(key))
         survivors.append({
             "mutant": key.rsplit("__mutmut_", 1)[-1], "function": function_key(key), "status": statuses[key],
-            "line": _line_of(source_lines, first, _function_line(source_lines, function_key(key))),
+            "line": _line_in_diff(diff, source_lines, first, fline) or _line_of(source_lines, first, fline),
             "before": before, "after": after,
         })
     return {
@@ -713,7 +906,19 @@ def write_report(results: dict) -> None:
         "the mutants whose tests are quickest first, so a partial run's score is that of those (the mutants left",
         "are those of the functions the slow tests reach): it says nothing of the mutants not run. A stopped",
         "run goes on where it stopped with `make mutation MODULE=x MUTATION_ARGS=--resume`; the survivors of a",
-        "run are run again against the current tests with `MUTATION_ARGS=--recheck` (`--only FUNCTION` for some).",
+        "run not listed as equivalent are run again against the current tests with `MUTATION_ARGS=--recheck`",
+        "(`--only FUNCTION` for some); when the scratch copy of the last run is gone (another machine)",
+        "`--recheck` makes a fresh one and runs those listed in `docs/mutation-results.json` (found again by",
+        "function and mutated line).",
+        "",
+        "Run configuration (since 2026-12-25; the same tests, sooner): every mutant runs the tests that reach its",
+        "function quickest first (mutmut's measured durations; it stops at the first failure), and property",
+        f"tests get at most {MUTATION_MAX_EXAMPLES} examples (hypothesis seed 0) in a module's run; `make test` keeps "
+        "their own counts",
+        "(60 to 300). Fewer examples can only let a mutant survive, never kill one, so a run's score is a lower",
+        "bound; `--recheck` runs the survivors with the full counts. A mutant is killed by timeout when its tests",
+        f"use {2 * MUTATION_TIMEOUT_MULTIPLIER:g}x (+{2 * MUTATION_TIMEOUT_MULTIPLIER:g} s) the CPU time they take "
+        "unmutated (mutmut's default: 30x).",
         "",
         "The bugs issue 18 named, each caught now by (planted by hand, the test failed, reverted):",
         "",
@@ -773,8 +978,10 @@ def write_report(results: dict) -> None:
         counts = ", ".join(f"{v} {k}" for k, v in sorted(res["counts"].items()))
         tests = ", ".join(f"`test/unit/{t}`" for t in res["tests"])
         at = f" at commit {res['commit']}" if res.get("commit") else ""
-        again = (f" Its survivors were run again against the tests of commit {res['recheck']} (tests are only "
-                 "added, so what was killed stays killed); the counts include that." if res.get("recheck") else "")
+        took = (f" in {res['recheck_seconds'] / 60:.1f} min ({res.get('recheck_jobs', 1)} job)"
+                if res.get("recheck_seconds") else "")
+        again = (f" Its survivors were run again against the tests of commit {res['recheck']}{took} (tests are "
+                 "only added, so what was killed stays killed); the counts include that." if res.get("recheck") else "")
         lines += [f"Run of {res['date']}{at} against {tests}: {counts}.{again}", ""]
         if not res["survivors"]:
             lines += ["No survivors.", ""]
@@ -816,9 +1023,15 @@ def main(argv=None) -> int:
     results = _load_results()
     if not args.report:
         for name in args.modules or list(MODULES):
-            if args.recheck:
-                recheck(name, MODULES[name], tuple(args.only))
-            res = run_module(name, MODULES[name], args.jobs, args.collect or args.recheck, args.resume)
+            mod = MODULES[name]
+            if args.recheck and not os.path.exists(_meta_path(os.path.join(SCRATCH, name), mod)):
+                if name not in results:
+                    raise SystemExit(f"mutation: {name} has no last run to recheck")
+                res = recheck_fresh(name, mod, results[name], tuple(args.only), args.jobs)
+            else:
+                if args.recheck:
+                    recheck(name, mod, tuple(args.only), args.jobs)
+                res = run_module(name, mod, args.jobs, args.collect or args.recheck, args.resume)
             results = _load_results()  # another run may have finished a module meanwhile
             results[name] = res
             with open(RESULTS, "w", encoding="utf-8") as fh:
