@@ -386,6 +386,21 @@ EQUIVALENT: dict = {
         ("_mass_matrix", "for j in range(i + 1, 7):", "for j in range(", _SYMMETRIC),
         ("chain_from_bullet", "dtype=float", "dtype=None", "PyBullet returns tuples of floats"),
         ("chain_from_bullet", "dtype=float", ", )", "PyBullet returns tuples of floats"),
+        ("chain_from_bullet", "info[j][2] != 4]", "info[j][3] != 4]", "the fixed joints counted as movable "
+         "too: PyBullet's resetJointState on a fixed joint is a no-op, and its saved state is put back as is"),
+        ("chain_from_bullet", "info[j][2] != 4]", "info[j][2] != 5]", "the fixed joints counted as movable "
+         "too: PyBullet's resetJointState on a fixed joint is a no-op, and its saved state is put back as is"),
+        ("chain_from_bullet", "computeForwardKinematics=1)", "computeForwardKinematics=2)", "the flag is only "
+         "tested for truth"),
+        ("chain_from_bullet", "computeForwardKinematics=1)", "j, )", "PyBullet 3.2.7's resetJointState "
+         "updates the links' world frames itself: the flag (kept: the documented way) changes nothing there"),
+        ("chain_from_bullet", "pose({j: 0.5})", "pose({j: 1.5})", "any turn strictly between 0 and pi gives "
+         "the same axis (normalised) and the same pivot"),
+        ("chain_from_bullet", "rcond=None)", ", )", "numpy 2's default rcond is None's: both cut the zero "
+         "singular value of I - Rw (a rotation's axis direction)"),
+        ("_arg", ".reshape(-1)", ".reshape(-2)", "numpy (2.4) takes any negative size as the unknown one"),
+        ("_rnea", "d0 = d1 = d2 = 0.0", "d0 = d1 = d2 = 1.0", "d is used only as d x g, and g (what the "
+         "links beyond transmit) is zero for the last link, the only one that keeps the initial d"),
     ],
 }
 

@@ -147,7 +147,7 @@ def test_gravity_earth_scales_exactly(model):
 def test_chain_refuses_what_is_not_an_arm(model):
     with pytest.raises(ValueError, match="7 arm joints"):
         rigid_body.chain_from_bullet(model._p, model._id, model._b.arm[:6], (0.0, 0.0, GRAVITY))
-    with pytest.raises(ValueError, match="does not follow"):
+    with pytest.raises(ValueError, match=r"^arm joint panda_joint5 does not follow panda_joint3$"):
         arm = list(model._b.arm)
         arm[3], arm[4] = arm[4], arm[3]
         rigid_body.chain_from_bullet(model._p, model._id, arm, (0.0, 0.0, GRAVITY))
@@ -258,10 +258,12 @@ def hw():
 
 
 @settings(max_examples=150, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), feedforward=st.booleans(), edge=st.sampled_from(["none", "q", "dq", "stop"]))
+@given(seed=st.integers(0, 2**32 - 1), feedforward=st.booleans(),
+       edge=st.sampled_from(["none", "q", "q_lo", "dq", "stop", "at_hi", "at_lo"]))
 def test_compiled_tracking_equals_the_numpy_path(hw, seed, feedforward, edge):
     """track_joint's verdict and torque against _check_stopping, fci.check_measured_state, _impedance and
-    the clamp, at random states near and beyond the limits."""
+    the clamp, at random states near and beyond the limits, and on them (a sample at rest on a limit
+    passes)."""
     rng = np.random.default_rng(seed)
     lim = hw.limits
     q = rng.uniform(lim.q_min, lim.q_max)
@@ -274,8 +276,13 @@ def test_compiled_tracking_equals_the_numpy_path(hw, seed, feedforward, edge):
     j = int(rng.integers(7))
     if edge == "q":
         q[j] = lim.q_max[j] + rng.choice([-1e-9, 0.0, 1e-9])
+    elif edge == "q_lo":
+        q[j] = lim.q_min[j] + rng.choice([-1e-9, 0.0, 1e-9])
     elif edge == "dq":
         dq[j] = -lim.dq_max[j] + rng.choice([-1e-9, 0.0, 1e-9])
+    elif edge in ("at_hi", "at_lo"):  # the next sample on the limit, at rest: its stopping bound is the limit
+        q_n[j] = lim.q_max[j] if edge == "at_hi" else lim.q_min[j]
+        dq_n[j] = 0.0
     elif edge == "stop":
         q_n[j] = lim.q_max[j] - 0.05
         dq_n[j] = 1.5 + rng.uniform(-0.5, 1.0)
@@ -304,6 +311,8 @@ def test_compiled_tracking_equals_the_numpy_path(hw, seed, feedforward, edge):
                                    hw._D_acc, hw._track_consts, c.X_R, c.X_p, c.axis, c.body_link, c.mass, c.com,
                                    c.inertia, c.gravity, acc, tau)
     assert ok == fast_ok
+    if edge in ("at_hi", "at_lo"):  # the bound is exactly the limit there: inside
+        assert hw._q_lo[j] <= ub[j] <= hw._q_hi[j]
     if ok:
         if compiled.ENABLED:  # the same kernel inside _impedance: the same bits
             np.testing.assert_array_equal(tau, tau_ref)
@@ -561,9 +570,14 @@ def test_chain_takes_any_7_vector_and_leaves_it_alone(model):
     whole = np.arange(7)  # integers: taken as the floats they are
     np.testing.assert_array_equal(c.inverse_dynamics(whole, whole, whole), c.inverse_dynamics(*([whole * 1.0] * 3)))
     np.testing.assert_array_equal(q, np.linspace(-1.0, 1.0, 7))  # the inputs are not written
-    for bad in (np.zeros(6), np.zeros((2, 7)), 1.0):
-        with pytest.raises(ValueError, match=r"^need 7 values, got shape"):
+    for bad, shape in ((np.zeros(6), r"\(6,\)"), (np.zeros((2, 7)), r"\(2, 7\)"), (1.0, r"\(\)")):
+        with pytest.raises(ValueError, match=rf"^need 7 values, got shape {shape}$"):
             c.inverse_dynamics(bad, q, q)
+    # what the kernels get: the array itself when it already is what they take, else a float64 copy
+    assert rigid_body._arg(q) is q
+    for v in (whole, whole.astype(np.float32), ro, q.tolist()):
+        arg = rigid_body._arg(v)
+        assert arg is not v and arg.dtype == np.float64 and arg.flags.writeable and arg.flags.c_contiguous
 
 
 def test_chain_parameters_of_integers_become_floats_and_misfits_are_named(model):
@@ -579,7 +593,8 @@ def test_chain_parameters_of_integers_become_floats_and_misfits_are_named(model)
         rigid_body.ArmChain(**good, finger_body=[0], finger_com0=[np.zeros(2)], finger_axis=[np.zeros(3)])
     with pytest.raises(ValueError, match=r"^ArmChain: finger_axis must be \(3,\) finite values, got non-finite"):
         rigid_body.ArmChain(**good, finger_body=[0], finger_com0=[np.zeros(3)], finger_axis=[[np.inf, 0, 0]])
-    with pytest.raises(ValueError, match=r"^ArmChain: finger_body, finger_com0, finger_axis and finger_slot"):
+    with pytest.raises(ValueError, match=r"^ArmChain: finger_body, finger_com0, finger_axis and finger_slot must "
+                                         r"name the same bodies$"):
         rigid_body.ArmChain(**good, finger_body=[0], finger_com0=[np.zeros(3)], finger_axis=[np.zeros(3)],
                             finger_slot=[-1])
     with pytest.raises(ValueError, match=rf"^ArmChain: body_link must give each of the {n} bodies"):
@@ -591,3 +606,62 @@ def test_chain_parameters_of_integers_become_floats_and_misfits_are_named(model)
     np.testing.assert_array_equal(f.com[0], c.com[0] + [0.0, 0.0, 0.25])
     with pytest.raises(ValueError, match=r"^ArmChain: 2 finger positions needed, got 1$"):
         f.set_fingers([0.1])
+
+
+def test_chain_from_bullet_puts_the_joints_back_and_names_the_finger_joints():
+    """Reading the chain moves every joint (q = 0, each alone): afterwards each is where it was, at the
+    velocity it had; the fingers' prismatic joints are named by their link index, in order."""
+    client = BulletClient(connection_mode=pybullet.DIRECT)
+    try:
+        rng = np.random.default_rng(13)
+        body = _random_arm(client, rng, extra=[(7, pybullet.JOINT_PRISMATIC)])  # a second finger on link 6
+        movable = [j for j in range(client.getNumJoints(body)) if client.getJointInfo(body, j)[2] != pybullet.JOINT_FIXED]
+        assert movable == [0, 1, 2, 3, 4, 5, 6, 8, 10]
+        state = {j: (rng.uniform(-1, 1), rng.uniform(-2, 2)) for j in movable}
+        for j, (x, v) in state.items():
+            client.resetJointState(body, j, x, v)
+        chain = rigid_body.chain_from_bullet(client, body, list(range(7)), (0.0, 0.0, -9.81))
+        for j, (x, v) in state.items():
+            assert client.getJointState(body, j)[:2] == (x, v), client.getJointInfo(body, j)[1]
+        assert chain.finger_joints == [8, 10]
+        # link 9 rides on finger joint 8, link 10 is finger joint 10's own: slots 0 and 1
+        assert chain.finger_body == [8, 9, 10] and chain.finger_slot == [0, 0, 1]
+    finally:
+        client.disconnect()
+    m = PandaModel()
+    try:
+        chain = rigid_body.chain_from_bullet(m._p, m._id, m._b.arm, (0.0, 0.0, GRAVITY))
+        assert chain.finger_joints == list(m._b.fingers) and len(chain.finger_joints) == 2
+    finally:
+        m.close()
+
+
+def test_the_compiled_cycle_runs_where_there_is_a_chain_and_changes_nothing_where_not(monkeypatch):
+    """_track_compiled applies the kernel's torque and advances the desired state when the model has a compiled
+    chain; without one (no numba, FRANKA_PI_JIT=0, a payload) it returns False and leaves everything as it was."""
+    h = FrankaSimHW(SimConfig())
+    try:
+        h.read(0.0, 1e-3)
+        m = h.model
+        chain = rigid_body.chain_from_bullet(m._p, m._id, m._b.arm, (0.0, 0.0, GRAVITY))
+        chain.set_fingers(m._b.finger_q)
+        q_n = h._q_d + 1e-4
+        dq_n, ddq_n = np.full(7, 0.1), np.zeros(7)
+        before = [a.copy() for a in (h._q_d, h._dq_d, h._tau_cmd_applied)]
+        monkeypatch.setattr(FrankaSimHW, "_chain", property(lambda self: None))
+        assert h._track_compiled(q_n, dq_n, ddq_n) is False
+        for a, b in zip((h._q_d, h._dq_d, h._tau_cmd_applied), before):
+            np.testing.assert_array_equal(a, b)
+        monkeypatch.setattr(FrankaSimHW, "_chain", property(lambda self: chain))
+        q, dq, q_d, dq_d = (a.copy() for a in (h._q, h._dq, h._q_d, h._dq_d))
+        assert h._track_compiled(q_n, dq_n, ddq_n) is True
+        np.testing.assert_array_equal(h._q_d, q_n)
+        np.testing.assert_array_equal(h._dq_d, dq_n)
+        tau = np.zeros(7)
+        assert franka_sim_hw.track_joint(q, dq, q_d, dq_d, q_n, dq_n, ddq_n, h._feedforward, h._K, h._D, h._K_acc,
+                                         h._D_acc, h._track_consts, chain.X_R, chain.X_p, chain.axis, chain.body_link,
+                                         chain.mass, chain.com, chain.inertia, chain.gravity, np.zeros(7), tau)
+        np.testing.assert_array_equal(h._tau_cmd_applied, tau)
+        assert np.abs(tau).max() > 1.0  # the arm's gravity: a torque, not the zeros it started from
+    finally:
+        h.close()

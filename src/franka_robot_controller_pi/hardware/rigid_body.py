@@ -189,7 +189,8 @@ def chain_from_bullet(client, body: int, arm_joints, gravity) -> ArmChain:
             turned = pose({j: 0.5})[j]
             R0, c0 = W_C[j][:3, :3], W_C[j][:3, 3]
             Rw = turned[:3, :3] @ R0.T  # the joint's rotation, in the world
-            a = np.array([Rw[2, 1] - Rw[1, 2], Rw[0, 2] - Rw[2, 0], Rw[1, 0] - Rw[0, 1]]) / (2.0 * math.sin(0.5))
+            # the axis from the rotation's skew part (2 sin(angle) times the unit axis)
+            a = np.array([Rw[2, 1] - Rw[1, 2], Rw[0, 2] - Rw[2, 0], Rw[1, 0] - Rw[0, 1]])
             a /= np.linalg.norm(a)
             # a point of the axis: turned c = Rw (c0 - p) + p  =>  (I - Rw) p = turned c - Rw c0
             pivot = np.linalg.lstsq(np.eye(3) - Rw, turned[:3, 3] - Rw @ c0, rcond=None)[0]
