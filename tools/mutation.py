@@ -57,9 +57,18 @@ class Module:
 
 #: Compiles the kernels with numba in a process of its own: mutmut's trampolines do not compile.
 _COMPILES = "test_compiled_kernels.py::test_each_kernel_is_compiled_for_one_argument_type_only"
+_Q4_NEGATIVE = ("q_d is clipped inside the joint limits and the Panda's joint 4 is always negative "
+                "([-3.0718, -0.0698] rad): the elbow sign is -1 whatever the comparison, its else is never taken")
 
 MODULES = {
     "fci": Module("hardware/fci.py", ("test_fci.py", "test_compiled_kernels.py"), deselect=(_COMPILES,)),
+    # fci's compiled joint sample and its call, added after fci's complete run: a run of their own
+    "fci_kernel": Module(
+        "hardware/fci.py", ("test_compiled_kernels.py", "test_fci.py"),
+        functions=("_joint_sample", "CommandProcessor._compiled"), deselect=(_COMPILES,),
+        note="fci's compiled joint sample (run as Python, FRANKA_PI_JIT=0) and the call that commits its result, "
+        "added to fci.py after fci's complete run; against test_compiled_kernels.py's comparisons with the numpy "
+        "processor and test_fci.py"),
     "motion": Module("controllers/motion.py", ("test_motion.py", "test_controllers.py")),
     "controller_manager": Module(
         "control/controller_manager.py", ("test_controller_manager.py", "test_controllers.py")
@@ -292,6 +301,10 @@ EQUIVALENT: dict = {
          "uses the 3x4 part): the last row is never used"),
     ],
     "franka_sim_hw": [
+        ("FrankaSimHW._resync", "-1.0 if self._q_d[3] < 0.0 else 1.0", "or True else 1.0", _Q4_NEGATIVE),
+        ("FrankaSimHW._resync", "-1.0 if self._q_d[3] < 0.0 else 1.0", "self._q_d[3] <= 0.0 else", _Q4_NEGATIVE),
+        ("FrankaSimHW._resync", "-1.0 if self._q_d[3] < 0.0 else 1.0", "self._q_d[3] < 1.0 else", _Q4_NEGATIVE),
+        ("FrankaSimHW._resync", "-1.0 if self._q_d[3] < 0.0 else 1.0", "< 0.0 else 2.0", _Q4_NEGATIVE),
         ("FrankaSimHW._limit_torque_rate", "dtype=float", "dtype=None", "its one caller passes the effort command "
          "buffer, a float array: np.array copies it as floats either way"),
         ("FrankaSimHW._limit_torque_rate", "dtype=float", ", )", "its one caller passes the effort command "

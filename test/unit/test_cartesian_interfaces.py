@@ -202,12 +202,15 @@ def test_nan_twist_is_a_reflex(make_hw):
     assert np.all(np.isfinite(hw.sim.applied_torque))
 
 
-def test_elbow_moves_joint_3_and_keeps_the_pose(make_hw):
+@pytest.mark.parametrize("iface", [POSE, VEL])
+def test_elbow_moves_joint_3_and_keeps_the_pose(make_hw, iface):
+    """The elbow (joint 3's position, joint 4's sign) comes with a pose or a twist command alike."""
     hw = make_hw()
-    d = CartesianDriver(hw, POSE)
+    d = CartesianDriver(hw, iface)
     q3 = hw.robot_state.q[2]
     elbow = lambda t: (q3 + 0.2 * (1.0 - math.cos(math.pi * min(t, 1.0))) / 2.0, -1.0)  # noqa: E731
-    assert d.run(lambda t: d.T0, 1300, elbow=elbow) == []
+    still = (lambda t: d.T0) if iface == POSE else (lambda t: [0.0] * 6)
+    assert d.run(still, 1300, elbow=elbow) == []
     rs = hw.robot_state
     assert rs.q[2] == pytest.approx(q3 + 0.2, abs=1e-4)
     assert rs.elbow_c[0] == pytest.approx(q3 + 0.2, abs=1e-4)
@@ -353,3 +356,41 @@ def test_joint_impedance_internal_controller_ignores_the_cartesian_stiffness(mak
         hw.set_cartesian_impedance([k, k, k, 100.0, 100.0, 100.0])
         moved.append(push_deflection(hw, np.array([0.0, 8.0, 0.0]), cycles=1000))
     np.testing.assert_allclose(moved[0], moved[1], atol=1e-9)
+
+
+def _idle(hw, cycles):
+    """Cycles with no controller commanding (what a controller that has not set a command yet sends)."""
+    out = []
+    for _ in range(cycles):
+        hw.read(0.0, DT)
+        out += hw.write(0.0, DT)
+        hw.step()
+    hw.read(0.0, DT)
+    return out
+
+
+def test_a_new_cartesian_motion_starts_from_the_desired_state_not_the_last_command(make_hw):
+    """After a Cartesian motion with a twist and an elbow, a controller started on either Cartesian
+    interface that has not commanded yet holds the arm: its command is the pose of the desired state, no
+    twist, no elbow (not what the last controller left), and the robot's mode is MOVE at once."""
+    hw = make_hw()
+    d = CartesianDriver(hw, VEL)
+    q3 = hw.robot_state.q[2]
+    assert d.run(velocity_example, 500, elbow=lambda t: (q3 + 0.05 * (1.0 - math.cos(math.pi * t)) / 2.0, -1.0)) == []
+    assert np.abs(d.handle.get_command()).max() > 1e-3 and d.handle.get_elbow()[0] != 0.0
+    hw.do_switch([], [d.info])
+    assert hw.robot_state.robot_mode == RobotMode.IDLE  # at the switch, before any read
+    assert _idle(hw, 800) == []
+    for iface in (VEL, POSE):
+        info = ControllerInfo("next", "test/next", [InterfaceResources(iface, frozenset(["panda_robot"]))])
+        assert hw.check_for_conflict([info]) is None
+        hw.do_switch([info], [])
+        assert hw.robot_state.robot_mode == RobotMode.MOVE
+        start = hw.robot_state.O_T_EE.copy()
+        q_start = hw.robot_state.q.copy()
+        assert _idle(hw, 200) == [], iface
+        np.testing.assert_allclose(hw.robot_state.O_T_EE, start, atol=1e-5)
+        np.testing.assert_allclose(hw.robot_state.q, q_start, atol=1e-4)
+        assert not hw.robot_state.O_dP_EE_c.any() and hw.robot_state.elbow_c[0] == pytest.approx(q_start[2], abs=1e-4)
+        hw.do_switch([], [info])
+        assert _idle(hw, 300) == []

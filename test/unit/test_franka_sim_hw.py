@@ -427,18 +427,18 @@ def test_in_reflex_only_commanding_controllers_are_refused(make_hw):
 
 
 def test_the_applied_torque_never_exceeds_tau_max(make_hw):
-    """A hold target far from the arm (it was pushed away): K (q_d - q) would be 300 Nm; the
-    joints get at most tau_max."""
+    """A hold target far from the arm (it was pushed away, one joint each way): K (q_d - q) would be
+    300 Nm; the joints get at most tau_max, in the direction of the target."""
     hw = make_hw()
     hw.read(0, DT)
     q = hw.robot_state.q.copy()
     q[0] += 0.5
-    q[6] += 0.5
+    q[6] -= 0.5
     hw.sim.set_state(q)
     hw.read(0, DT)
     hw.write(0, DT)
     applied = hw.sim.applied_torque
-    assert abs(applied[0]) == pytest.approx(FCI_LIMITS.tau_max[0]) and abs(applied[6]) == pytest.approx(
+    assert applied[0] == pytest.approx(-FCI_LIMITS.tau_max[0]) and applied[6] == pytest.approx(
         FCI_LIMITS.tau_max[6])
     assert np.all(np.abs(applied) <= np.asarray(FCI_LIMITS.tau_max) + 1e-12)
 
