@@ -57,6 +57,8 @@ class Module:
 
 #: Compiles the kernels with numba in a process of its own: mutmut's trampolines do not compile.
 _COMPILES = "test_compiled_kernels.py::test_each_kernel_is_compiled_for_one_argument_type_only"
+_DECLINED = ("a stricter check declines a sample exactly on a limit: the caller then redoes it in numpy, which "
+             "accepts it and commits the same state")
 _Q4_NEGATIVE = ("q_d is clipped inside the joint limits and the Panda's joint 4 is always negative "
                 "([-3.0718, -0.0698] rad): the elbow sign is -1 whatever the comparison, its else is never taken")
 
@@ -382,6 +384,16 @@ EQUIVALENT: dict = {
         ("_short", 'rsplit("::", 1)[-1]', 'rsplit("::", 2)[-1]', "the last part is the same with maxsplit 2"),
         ("franka_conflict", "i == EFFORT_JOINT_INTERFACE", "i != EFFORT_JOINT_INTERFACE", "only reached with "
          "exactly two interfaces on the resource: one is effort iff one is not"),
+    ],
+    "fci_kernel": [
+        ("_joint_sample", "abs(dq) <= c[_C_DQ_MAX, i]", "abs(dq) < c[_C_DQ_MAX, i]", _DECLINED),
+        ("_joint_sample", "abs(ddq) <= c[_C_DDQ_MAX, i]", "abs(ddq) < c[_C_DDQ_MAX, i]", _DECLINED),
+        ("_joint_sample", "abs(dddq) <= c[_C_DDDQ_MAX, i]", "abs(dddq) < c[_C_DDDQ_MAX, i]", _DECLINED),
+        ("_joint_sample", "q <= c[_C_Q_MAX, i]", "q < c[_C_Q_MAX, i]", _DECLINED),
+        ("_joint_sample", "q >= c[_C_Q_MIN, i]", "q > c[_C_Q_MIN, i]", _DECLINED),
+        ("_joint_sample", "if k != 1.0:", "if k != 2.0:", "the filter step with k = 1, last + 1.0 (x - last), "
+         "gives x back to the bit for the samples within the limits (10^6 random pairs tried: none differed; "
+         "test_compiled_sample_without_filter_or_limiter_commits_the_command_itself checks 600 more)"),
     ],
     "rigid_body": [
         # scratch arrays made larger: the kernel reads and writes only their first 3 (or 7) entries

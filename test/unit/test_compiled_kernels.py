@@ -4,6 +4,7 @@ processor, the joint-tracking cycle against FrankaSimHW's numpy path, and a whol
 without them.  Each comparison is exact where the kernel repeats the numpy arithmetic, and to
 rounding (1e-9) where it replaces PyBullet's."""
 
+import math
 import os
 
 import numpy as np
@@ -182,9 +183,15 @@ def _sample(proc, velocity, cmd, enabled, monkeypatch):
        q0=st.lists(st.floats(-2.5, 2.5), min_size=7, max_size=7),
        dq0=st.lists(st.floats(-1.0, 1.0), min_size=7, max_size=7),
        steps=st.lists(st.lists(st.one_of(small, any_float), min_size=7, max_size=7), min_size=1, max_size=6),
-       scale=st.sampled_from([1e-4, 1e-2, 1.0]))
-def test_compiled_sample_equals_the_numpy_processor(velocity, rate_limiting, cutoff, q0, dq0, steps, scale):
-    """Same committed state to the bit, the same violations, over a few cycles of arbitrary commands."""
+       scale=st.sampled_from([1e-4, 1e-2, 1.0]), near_limit=st.booleans())
+def test_compiled_sample_equals_the_numpy_processor(velocity, rate_limiting, cutoff, q0, dq0, steps, scale,
+                                                    near_limit):
+    """Same committed state to the bit, the same violations, over a few cycles of arbitrary commands; with
+    ``near_limit`` the velocity starts within 0.02 rad/s of the rate limiter's velocity bound (where it
+    bounds the acceleration)."""
+    if near_limit:
+        vmax = fci.CommandProcessor(FCI_LIMITS, True, cutoff)._vmax
+        dq0 = [math.copysign(m - 0.02 * abs(f), f) for m, f in zip(vmax, dq0)]
     # np.errstate: the numpy path warns of overflows (1e308 commands)
     with np.errstate(all="ignore"), pytest.MonkeyPatch.context() as mp:
         fast, ref = _processors(rate_limiting, cutoff, q0, dq0 if velocity else None)
@@ -201,6 +208,54 @@ def test_compiled_sample_equals_the_numpy_processor(velocity, rate_limiting, cut
             if ref.last_violations:
                 for p in (fast, ref):
                     p.reset(q0)
+
+
+@pytest.mark.parametrize("velocity", [False, True])
+@pytest.mark.parametrize("cutoff", [100.0, 1000.0])
+def test_compiled_sample_at_the_rate_limiters_velocity_bound_is_the_numpy_one(velocity, cutoff):
+    """Moving within a few mrad/s of the rate limiter's velocity bound, either way, commanded further out:
+    the bound limits the acceleration, the sample stays inside the FCI limits, and the kernel accepts it
+    with the numpy processor's committed state to the bit (a sample the kernel declined would be redone in
+    numpy: the property test above cannot see a wrong kernel result there)."""
+    for sign in (1.0, -1.0):
+        for margin in (0.001, 0.005, 0.01):
+            for push in (0.002, 0.01, 0.05):
+                ref = fci.CommandProcessor(FCI_LIMITS, True, cutoff)
+                dq0 = sign * (ref._vmax - margin)
+                ref.reset(START_POSE, dq0)
+                v_cmd = dq0 + sign * push
+                cmd = v_cmd if velocity else START_POSE + v_cmd * DT
+                out = np.empty((4, 7))
+                ok = fci.joint_sample(np.array(cmd), ref.q_d, ref.dq_d, ref.ddq_d, velocity, ref._k, True, DT,
+                                      ref._consts, out)
+                with pytest.MonkeyPatch.context() as mp:
+                    mp.setattr(compiled, "ENABLED", False)
+                    q_d, dq_d, ddq_d = (ref.process_velocity if velocity else ref.process_position)(cmd)
+                assert ref.last_violations == [] and ok, (sign, margin, push)
+                for row, want in zip(out, (q_d, dq_d, ddq_d, ref.dddq_d)):
+                    np.testing.assert_array_equal(row, want)
+                assert np.all(np.abs(dq_d) <= ref._vmax + 1e-12)  # the bound held
+
+
+def test_compiled_sample_without_filter_or_limiter_commits_the_command_itself():
+    """No low pass (cutoff 1 kHz) and no rate limiter: the committed position (position interface) or
+    velocity (velocity interface) is the command, bit for bit, as libfranka passes it on; not the command
+    recomputed from the previous sample (last + (cmd - last), last + dt (cmd - last) / dt), which differs in
+    the last bits now and then."""
+    rng = np.random.default_rng(21)
+    proc = fci.CommandProcessor(FCI_LIMITS, False, 1000.0)
+    assert proc._k == 1.0
+    c = proc._consts
+    out = np.empty((4, 7))
+    z = np.zeros(7)
+    for _ in range(300):
+        cmd = START_POSE + rng.uniform(-1e-4, 1e-4, 7)
+        v_last = (cmd - START_POSE) / DT + rng.uniform(-1e-3, 1e-3, 7)  # within the acceleration and jerk limits
+        assert fci.joint_sample(cmd, START_POSE, v_last, z, False, 1.0, False, DT, c, out)
+        np.testing.assert_array_equal(out[0], cmd)
+        v_cmd = v_last + rng.uniform(-2e-3, 2e-3, 7)  # jerk at most 2000 rad/s^3
+        assert fci.joint_sample(v_cmd, START_POSE, v_last, z, True, 1.0, False, DT, c, out)
+        np.testing.assert_array_equal(out[1], v_cmd)
 
 
 def test_compiled_sample_declines_what_the_checks_refuse():
