@@ -220,9 +220,10 @@ def test_compiled_sample_at_the_rate_limiters_velocity_bound_is_the_numpy_one(ve
     for sign in (1.0, -1.0):
         for margin in (0.001, 0.005, 0.01):
             for push in (0.002, 0.01, 0.05):
-                ref = fci.CommandProcessor(FCI_LIMITS, True, cutoff)
+                ref, fast = (fci.CommandProcessor(FCI_LIMITS, True, cutoff) for _ in range(2))
                 dq0 = sign * (ref._vmax - margin)
-                ref.reset(START_POSE, dq0)
+                for p in (ref, fast):
+                    p.reset(START_POSE, dq0)
                 v_cmd = dq0 + sign * push
                 cmd = v_cmd if velocity else START_POSE + v_cmd * DT
                 out = np.empty((4, 7))
@@ -231,8 +232,12 @@ def test_compiled_sample_at_the_rate_limiters_velocity_bound_is_the_numpy_one(ve
                 with pytest.MonkeyPatch.context() as mp:
                     mp.setattr(compiled, "ENABLED", False)
                     q_d, dq_d, ddq_d = (ref.process_velocity if velocity else ref.process_position)(cmd)
+                    mp.setattr(compiled, "ENABLED", True)  # the processor's own call of the kernel
+                    got = (fast.process_velocity if velocity else fast.process_position)(cmd)
                 assert ref.last_violations == [] and ok, (sign, margin, push)
                 for row, want in zip(out, (q_d, dq_d, ddq_d, ref.dddq_d)):
+                    np.testing.assert_array_equal(row, want)
+                for row, want in zip((*got, fast.dddq_d), (q_d, dq_d, ddq_d, ref.dddq_d)):
                     np.testing.assert_array_equal(row, want)
                 assert np.all(np.abs(dq_d) <= ref._vmax + 1e-12)  # the bound held
 
