@@ -450,7 +450,11 @@ from franka_robot_controller_pi.hardware.hardware_interface import (
     POSITION_JOINT_INTERFACE, VELOCITY_JOINT_INTERFACE, ControllerInfo, InterfaceResources)
 from franka_robot_controller_pi.panda.limits import JOINT_NAMES
 assert compiled.ENABLED
+KERNELS = (fci.joint_sample, franka_sim_hw.track_joint, franka_sim_hw.estimate_residual, rigid_body.rnea,
+           rigid_body.mass_matrix)
 hw = FrankaSimHW(SimConfig())
+for kern in KERNELS:  # loaded (or compiled) by the construction, before any cycle
+    print("init" + kern.py_func.__name__, len(kern.signatures))
 k = 0
 def run(iface, cycles, value):
     global k
@@ -481,16 +485,17 @@ for q in (rs.q, list(rs.q), ro, np.asfortranarray(np.array([rs.q]))[0]):
     hw.model.mass(q)
     hw.model.gravity(q)
     hw.model.coriolis(q, rs.dq)
-for kern in (fci.joint_sample, franka_sim_hw.track_joint, franka_sim_hw.estimate_residual, rigid_body.rnea,
-             rigid_body.mass_matrix):
+for kern in KERNELS:
     print(kern.py_func.__name__, len(kern.signatures))
 """
 
 
 def test_each_kernel_is_compiled_for_one_argument_type_only():
     """In a process of its own, as the node: motions in position and velocity mode, new joint gains,
-    the model called with read-only arrays and lists: each kernel saw one argument type, so numba
-    never compiles in the loop (a compilation is a second's stall) after the first cycle."""
+    the model called with read-only arrays and lists: each kernel saw one argument type, the one the
+    hardware's construction already loaded it for (FrankaSimHW.warm_kernels), so numba never loads or
+    compiles in the loop (loading is 5-15 ms, a compilation a second's stall: lost packets in strict real
+    time)."""
     import subprocess
     import sys
 
@@ -498,8 +503,8 @@ def test_each_kernel_is_compiled_for_one_argument_type_only():
                          env=dict(os.environ, FRANKA_PI_JIT="1"))
     assert res.returncode == 0, res.stdout + res.stderr
     counts = dict(line.split() for line in res.stdout.splitlines() if line.strip())
-    assert counts == {"_joint_sample": "1", "_track_joint": "1", "_estimate_residual": "1", "_rnea": "1",
-                      "_mass_matrix": "1"}, counts
+    names = ("_joint_sample", "_track_joint", "_estimate_residual", "_rnea", "_mass_matrix")
+    assert counts == {**{n: "1" for n in names}, **{"init" + n: "1" for n in names}}, counts
 
 
 def test_chain_parameters_are_checked_and_copied(model):

@@ -592,6 +592,14 @@ class CommandProcessor:
             dq_cmd, self.dq_d, self.ddq_d, self._vmax, self._amax, self._ratio, self._jmax_dt, self.dt
         )
 
+    def warm_kernel(self) -> None:
+        """Call the compiled sample once with this processor's argument types into a scratch output (no
+        state changes), so that numba loads it now rather than at the first command (see
+        ``FrankaSimHW.warm_kernels``).  Nothing to do where the kernels are off."""
+        if compiled.ENABLED:
+            joint_sample(np.array(self.q_d), self.q_d, self.dq_d, self.ddq_d, False, self._k, self.rate_limiting,
+                         self.dt, self._consts, np.empty((4, NUM_JOINTS)))
+
     def _compiled(self, cmd, velocity: bool) -> bool:
         """The sample through the compiled kernel; True when it was committed (fine and finite)."""
         out = np.empty((4, NUM_JOINTS))

@@ -742,6 +742,28 @@ class FrankaSimHW(RobotHW):
         rs.cartesian_contact, rs.cartesian_collision = d.cartesian_contact, d.cartesian_collision
         self._fill_frames()
         self._fill_state()
+        self.warm_kernels()
+
+    def warm_kernels(self) -> None:
+        """Call each compiled kernel once, with the argument types of the 1 kHz cycle and scratch outputs
+        (no state changes): numba loads a kernel from its on-disk cache (or compiles it, without one) at
+        its first call, 5-15 ms each, and that must not happen in the loop (strict real time: 20 ms late
+        is a reflex).  Nothing to do where the kernels are off (:data:`.compiled.ENABLED`)."""
+        chain = self._chain
+        if chain is None:
+            return
+        self.processor.warm_kernel()
+        chain.inverse_dynamics(self._q, self._dq, self._dq)
+        chain.mass_matrix(self._q)
+        p = self.processor
+        track_joint(self._q, self._dq, self._q_d, self._dq_d, p.q_d, p.dq_d, p.ddq_d, self._feedforward,
+                    self._K, self._D, self._K_acc, self._D_acc, self._track_consts, chain.X_R, chain.X_p,
+                    chain.axis, chain.body_link, chain.mass, chain.com, chain.inertia, chain.gravity,
+                    np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS))
+        f = self._tau_filter
+        estimate_residual(self._q_prev, self._dq_prev, self._dq, self.sim.applied_torque, self.dt, f.gain,
+                          chain.X_R, chain.X_p, chain.axis, chain.body_link, chain.mass, chain.com, chain.inertia,
+                          chain.gravity, np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS), f.value.copy())
 
     # -- state --------------------------------------------------------------------------------
     def get_robot_state(self) -> RobotState:
