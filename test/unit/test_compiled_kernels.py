@@ -680,7 +680,8 @@ def test_chain_from_bullet_puts_the_joints_back_and_names_the_finger_joints():
     try:
         rng = np.random.default_rng(13)
         body = _random_arm(client, rng, extra=[(7, pybullet.JOINT_PRISMATIC)])  # a second finger on link 6
-        movable = [j for j in range(client.getNumJoints(body)) if client.getJointInfo(body, j)[2] != pybullet.JOINT_FIXED]
+        movable = [j for j in range(client.getNumJoints(body))
+                   if client.getJointInfo(body, j)[2] != pybullet.JOINT_FIXED]
         assert movable == [0, 1, 2, 3, 4, 5, 6, 8, 10]
         state = {j: (rng.uniform(-1, 1), rng.uniform(-2, 2)) for j in movable}
         for j, (x, v) in state.items():
