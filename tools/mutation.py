@@ -101,6 +101,16 @@ MODULES = {
         "(against the tests of its joint and Cartesian interfaces and of its state); and the compiled "
         "tracking cycle and external-torque step (run as Python, FRANKA_PI_JIT=0)",
     ),
+    # franka_sim_hw's compiled tracking cycle and external-torque step, added after its full run: a run of their own
+    "franka_sim_hw_kernel": Module(
+        "hardware/franka_sim_hw.py",
+        ("test_compiled_kernels.py", "test_franka_sim_hw.py", "test_cartesian_interfaces.py", "test_franka_state.py"),
+        functions=("_track_joint", "_estimate_residual", "FrankaSimHW._track_compiled",
+                   "FrankaSimHW._estimate_external"),
+        deselect=(_COMPILES,),
+        note="franka_sim_hw's compiled joint tracking cycle and external-torque step (run as Python, FRANKA_PI_JIT=0) "
+        "and the methods that call them, added after franka_sim_hw's full run",
+    ),
     "rigid_body": Module(
         "hardware/rigid_body.py", ("test_compiled_kernels.py",),
         deselect=tuple(f"test_compiled_kernels.py::{t}" for t in (
@@ -731,7 +741,8 @@ def recheck_fresh(name: str, mod: Module, last: dict, only: tuple = (), jobs: in
             lost.append(s)
     keys = sorted(set(keys))
     print(f"== mutation: {name}: no scratch copy of the last run; rechecking {len(keys)} of its {len(wanted)} "
-          f"survivors not listed as equivalent in a fresh one ({len(lost)} no longer generated: the source changed there)", flush=True)
+          f"survivors not listed as equivalent in a fresh one ({len(lost)} no longer generated: the source changed "
+          "there)", flush=True)
     started = time.time()
     if keys:
         proc = mutmut(work, "run", "--max-children", str(jobs), *keys)
