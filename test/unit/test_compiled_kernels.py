@@ -371,6 +371,12 @@ def test_compiled_tracking_equals_the_numpy_path(hw, seed, feedforward, edge):
                                    hw._D_acc, hw._track_consts, c.X_R, c.X_p, c.axis, c.body_link, c.mass, c.com,
                                    c.inertia, c.gravity, acc, tau)
     assert ok == fast_ok
+    if ok:  # the same sample with a torque that is not finite: declined (numpy reports it)
+        bad = ddq_n.copy()
+        bad[j] = np.nan
+        assert not franka_sim_hw.track_joint(q, dq, q_d, dq_d, q_n, dq_n, bad, True, hw._K, hw._D, hw._K_acc,
+                                             hw._D_acc, hw._track_consts, c.X_R, c.X_p, c.axis, c.body_link,
+                                             c.mass, c.com, c.inertia, c.gravity, np.zeros(7), np.zeros(7))
     if edge in ("at_hi", "at_lo"):  # the bound is exactly the limit there: inside
         assert hw._q_lo[j] <= ub[j] <= hw._q_hi[j]
     if ok:
@@ -702,32 +708,42 @@ def test_chain_from_bullet_puts_the_joints_back_and_names_the_finger_joints():
         m.close()
 
 
-def test_the_compiled_cycle_runs_where_there_is_a_chain_and_changes_nothing_where_not(monkeypatch):
+@pytest.mark.parametrize("mass_feedforward", [True, False])
+def test_the_compiled_cycle_runs_where_there_is_a_chain_and_changes_nothing_where_not(monkeypatch, mass_feedforward):
     """_track_compiled applies the kernel's torque and advances the desired state when the model has a compiled
-    chain; without one (no numba, FRANKA_PI_JIT=0, a payload) it returns False and leaves everything as it was."""
-    h = FrankaSimHW(SimConfig())
+    chain; without one (no numba, FRANKA_PI_JIT=0, a payload), or for a sample the kernel declines, it returns
+    False and leaves everything as it was.  With and without the mass feedforward (the plain impedance uses
+    the joint gains K and D)."""
+    h = FrankaSimHW(SimConfig(mass_feedforward=mass_feedforward))
     try:
         h.read(0.0, 1e-3)
         m = h.model
         chain = rigid_body.chain_from_bullet(m._p, m._id, m._b.arm, (0.0, 0.0, GRAVITY))
         chain.set_fingers(m._b.finger_q)
         q_n = h._q_d + 1e-4
-        dq_n, ddq_n = np.full(7, 0.1), np.zeros(7)
-        before = [a.copy() for a in (h._q_d, h._dq_d, h._tau_cmd_applied)]
+        dq_n, ddq_n = np.full(7, 0.1), np.full(7, 0.02)
+        state = (h._q_d, h._dq_d, h._ddq_d, h._tau_cmd_applied, h._g_q)
+        before = [a.copy() for a in state]
         monkeypatch.setattr(FrankaSimHW, "_chain", property(lambda self: None))
         assert h._track_compiled(q_n, dq_n, ddq_n) is False
-        for a, b in zip((h._q_d, h._dq_d, h._tau_cmd_applied), before):
-            np.testing.assert_array_equal(a, b)
         monkeypatch.setattr(FrankaSimHW, "_chain", property(lambda self: chain))
+        beyond = q_n.copy()
+        beyond[3] = FCI_LIMITS.q_max[3] + 1e-3  # declined by the kernel: past the limit
+        assert h._track_compiled(beyond, dq_n, ddq_n) is False
+        for a, b in zip(state, before):
+            np.testing.assert_array_equal(a, b)
         q, dq, q_d, dq_d = (a.copy() for a in (h._q, h._dq, h._q_d, h._dq_d))
         assert h._track_compiled(q_n, dq_n, ddq_n) is True
         np.testing.assert_array_equal(h._q_d, q_n)
         np.testing.assert_array_equal(h._dq_d, dq_n)
+        np.testing.assert_array_equal(h._ddq_d, ddq_n)
         tau = np.zeros(7)
         assert franka_sim_hw.track_joint(q, dq, q_d, dq_d, q_n, dq_n, ddq_n, h._feedforward, h._K, h._D, h._K_acc,
                                          h._D_acc, h._track_consts, chain.X_R, chain.X_p, chain.axis, chain.body_link,
                                          chain.mass, chain.com, chain.inertia, chain.gravity, np.zeros(7), tau)
         np.testing.assert_array_equal(h._tau_cmd_applied, tau)
         assert np.abs(tau).max() > 1.0  # the arm's gravity: a torque, not the zeros it started from
+        # tau_J_d: the applied torque without the gravity at the configuration it was computed for
+        np.testing.assert_allclose(h.robot_state.tau_J_d, tau - h.model.gravity(q), rtol=0, atol=1e-9)
     finally:
         h.close()
