@@ -59,6 +59,8 @@ class Module:
 _COMPILES = "test_compiled_kernels.py::test_each_kernel_is_compiled_for_one_argument_type_only"
 _DECLINED = ("a stricter check declines a sample exactly on a limit: the caller then redoes it in numpy, which "
              "accepts it and commits the same state")
+_HOLD_INVARIANT = ("_holding is True exactly when no controller commands or in a reflex (_update_mode, _reflex, "
+                   "clear_errors): with a controller, holding == in_reflex; without one, the second term is False")
 _Q4_NEGATIVE = ("q_d is clipped inside the joint limits and the Panda's joint 4 is always negative "
                 "([-3.0718, -0.0698] rad): the elbow sign is -1 whatever the comparison, its else is never taken")
 
@@ -404,6 +406,23 @@ EQUIVALENT: dict = {
         ("_joint_sample", "if k != 1.0:", "if k != 2.0:", "the filter step with k = 1, last + 1.0 (x - last), "
          "gives x back to the bit for the samples within the limits (10^6 random pairs tried: none differed; "
          "test_compiled_sample_without_filter_or_limiter_commits_the_command_itself checks 600 more)"),
+    ],
+    "franka_sim_hw_kernel": [
+        ("FrankaSimHW._estimate_external", "c = self._chain", "c = None", "the numpy path is the kernel's fallback and "
+         "computes the same estimate (to 1e-9 Nm: test_compiled_estimate_equals_the_numpy_path); under "
+         "FRANKA_PI_JIT=0 _chain is None already"),
+        ("FrankaSimHW._estimate_external", "self._wrench_fresh = False", "self._wrench_fresh = None",
+         "_wrench_fresh is only tested for truth"),
+        ("FrankaSimHW._estimate_external", "out=self._abs7)", "out=None)", "a scratch array (no allocation): "
+         "nothing else reads it"),
+        ("FrankaSimHW._estimate_external", "out=self._abs7)", "self.tau_ext, )", "a scratch array (no "
+         "allocation): nothing else reads it"),
+        ("FrankaSimHW._estimate_external", "self._collisions = []", "self._collisions = None", "_collisions is "
+         "only tested for truth (write), and the next read gives it a new list"),
+        ("FrankaSimHW._estimate_external", "and not (self._in_reflex or self._holding)",
+         "or not (self._in_reflex or self._holding)", _HOLD_INVARIANT),
+        ("FrankaSimHW._estimate_external", "and not (self._in_reflex or self._holding)",
+         "(self._in_reflex and self._holding)", _HOLD_INVARIANT),
     ],
     "rigid_body": [
         # scratch arrays made larger: the kernel reads and writes only their first 3 (or 7) entries

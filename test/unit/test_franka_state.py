@@ -16,6 +16,7 @@ from franka_robot_controller_pi.hardware.franka_model import (
     FRANKA_HAND_F_T_NE,
     Frame,
     column_major,
+    estimate_wrench,
     make_transform,
     rot_z,
 )
@@ -244,6 +245,58 @@ def test_push_over_a_collision_threshold_is_a_reflex_with_its_flag(rig, threshol
     rs = hw.robot_state
     assert not rs.current_errors and not getattr(rs, field).any()
     assert flag in rs.last_motion_errors
+
+
+@pytest.mark.parametrize("kind", ["force", "torque"])
+def test_while_the_motion_accelerates_the_acceleration_thresholds_apply(rig, kind):
+    """libfranka's two threshold sets: a push over the nominal upper threshold is no collision while the
+    commanded motion accelerates (its desired acceleration above ACCELERATION_PHASE: the acceleration
+    thresholds, set high here, apply) and a reflex once it moves on at a constant velocity."""
+    r = rig()
+    hw = r.hw
+    high, n = 100.0, 7 if kind == "torque" else 6
+    low = (1.0, 2.0) if kind == "torque" else (5.0, 10.0)
+    other = {f"{b}_{o}_thresholds_{p}": [high] * (6 if o == "force" else 7) for b in ("lower", "upper")
+             for p in ("acceleration", "nominal") for o in ("torque", "force") if o != kind}
+    hw.set_collision_behavior(CollisionBehavior(**other, **{
+        f"lower_{kind}_thresholds_acceleration": [high / 2] * n, f"upper_{kind}_thresholds_acceleration": [high] * n,
+        f"lower_{kind}_thresholds_nominal": [low[0]] * n, f"upper_{kind}_thresholds_nominal": [low[1]] * n}))
+    r.start_position_controller()
+    q0 = r.hold_q.copy()
+    r.force = np.array([0.0, 0.0, -15.0])
+    for i in range(400):  # joint 1 accelerating at 0.5 rad/s^2
+        t = (i + 1) * DT
+        cmd = q0.copy()
+        cmd[0] += 0.25 * t * t
+        assert r.cycle(1, cmd) == [], i
+    assert hw._ddq_d[0] == pytest.approx(0.5, rel=1e-3) and hw.robot_state.robot_mode == RobotMode.MOVE
+    v = 0.5 * 0.4
+    out = []
+    for i in range(400):  # on at the velocity reached: no acceleration, the nominal thresholds
+        cmd = q0.copy()
+        cmd[0] += 0.25 * 0.4 * 0.4 + v * (i + 1) * DT
+        out = r.cycle(1, cmd)
+        if out:
+            break
+    flag = "joint_reflex" if kind == "torque" else "cartesian_reflex"
+    assert {x.flag for x in out} == {flag}
+
+
+def test_the_wrench_read_after_a_push_is_that_of_the_current_torque(rig):
+    """Once the external torque has decayed below the level where the cycle skips the wrench estimate,
+    O_F_ext_hat_K read from the state is computed from the current tau_ext, not the last wrench of the push."""
+    r = rig()
+    hw = r.hw
+    r.start_position_controller()
+    r.force = np.array([0.0, 8.0, -10.0])
+    r.cycle(300)
+    pushed = hw.robot_state.O_F_ext_hat_K.copy()
+    assert np.linalg.norm(pushed[:3]) > 5.0
+    r.force = None
+    r.cycle(2000)
+    assert np.abs(hw.tau_ext).max() < hw._quiet_torque  # the quiet branch: no estimate in the cycle
+    J = hw.franka_model.zero_jacobian(Frame.STIFFNESS, hw.robot_state.q)
+    np.testing.assert_allclose(hw.robot_state.O_F_ext_hat_K, estimate_wrench(J, hw.tau_ext), rtol=0, atol=1e-12)
 
 
 def test_idle_push_over_the_threshold_is_no_reflex(rig):
