@@ -189,14 +189,30 @@ class BackgroundPublisher:
     overflow: in simulated time nothing is real time, and a subscriber should see every state
     the robot went through at the configured rate, however busy the machine is.  In real time
     ``submit`` never waits.
+
+    ``backlog`` (lossless only): a callable giving the number of messages waiting in the ROS
+    publishers' own queues (:func:`rospy_backlog`).  rospy drops the oldest message of a
+    connection whose queue is full, so before each publish the thread waits while the backlog is
+    ``backlog_limit`` or more: a subscriber slower than the simulation slows the simulation
+    (through ``submit``) instead of losing messages.  A backlog that does not shrink within
+    ``STALL_S`` (a subscriber that stopped reading) is not waited for again until it has drained:
+    rospy's queue then drops for that subscriber, and the others go on at full speed.
     """
 
     LOSSLESS_WAIT_S = 1.0
+    STALL_S = 2.0
 
-    def __init__(self, publish: Callable, name: str, capacity: int = 256, lossless: int = 0):
+    def __init__(self, publish: Callable, name: str, capacity: int = 256, lossless: int = 0,
+                 backlog: Optional[Callable[[], int]] = None, backlog_limit: int = 50):
         if lossless and not 0 < lossless < capacity:
             raise ValueError(f"lossless must be in (0, capacity={capacity}), got {lossless}")
+        if backlog_limit < 1:
+            raise ValueError(f"backlog_limit must be at least 1, got {backlog_limit}")
         self._publish = publish
+        self._backlog = backlog if lossless else None
+        self._backlog_limit = backlog_limit
+        self._stalled = False
+        self._stalls = 0
         self._name = name
         self._queue: deque = deque(maxlen=capacity)
         self._lossless = lossless
@@ -213,6 +229,11 @@ class BackgroundPublisher:
     def dropped(self) -> int:
         """Snapshots lost because the queue was full."""
         return self._dropped
+
+    @property
+    def stalls(self) -> int:
+        """How often a backlog did not drain within STALL_S (a subscriber not reading)."""
+        return self._stalls
 
     def start(self) -> None:
         if self._thread is not None and self._thread.is_alive() and self._stop is not None and not self._stop.is_set():
@@ -253,6 +274,8 @@ class BackgroundPublisher:
                 if self._lossless:
                     with self._drained:
                         self._drained.notify_all()
+                if self._backlog is not None:
+                    self._wait_for_subscribers(stop)
                 try:
                     self._publish(snapshot)
                 except Exception as exc:  # noqa: BLE001 - the loop must survive a bad publish
@@ -260,6 +283,30 @@ class BackgroundPublisher:
                     if self._failures == 1 or self._failures % 1000 == 0:
                         LOGGER.error("%s: publishing failed (%d times): %s", self._name, self._failures, exc)
                 self._done = seq
+
+    def _wait_for_subscribers(self, stop: threading.Event) -> None:
+        try:
+            if self._backlog() < self._backlog_limit:
+                self._stalled = False
+                return
+            if self._stalled:
+                return
+            deadline = _time.monotonic() + self.STALL_S
+            while self._backlog() >= self._backlog_limit:
+                if stop.is_set():
+                    return
+                if _time.monotonic() > deadline:
+                    self._stalled = True
+                    self._stalls += 1
+                    if self._stalls == 1 or self._stalls % 100 == 0:
+                        LOGGER.warning("%s: a subscriber is %d or more messages behind for %.1f s (stall %d): not "
+                                       "waiting for it until it catches up; rospy drops its oldest messages meanwhile",
+                                       self._name, self._backlog_limit, self.STALL_S, self._stalls)
+                    return
+                _time.sleep(0.0005)
+        except Exception as exc:  # noqa: BLE001 - a failing probe must not stop the publishing
+            self._backlog = None
+            LOGGER.error("%s: cannot read the publishers' queues (%s); not waiting for subscribers", self._name, exc)
 
     @property
     def running(self) -> bool:
@@ -273,6 +320,24 @@ class BackgroundPublisher:
                 return False
             _time.sleep(0.0005)
         return True
+
+
+def rospy_backlog(*publishers) -> int:
+    """The longest queue of messages waiting to be written among the connections of these
+    rospy publishers (0 for none, or for objects that are not rospy publishers).
+
+    rospy keeps a queue per subscriber connection (``QueuedConnection``) when a publisher has a
+    ``queue_size``; its writer thread takes the whole queue at once, so the length counts the
+    messages not yet handed to the socket.
+    """
+    worst = 0
+    for pub in publishers:
+        impl = getattr(pub, "impl", None)
+        for conn in list(getattr(impl, "connections", None) or ()):
+            queue = getattr(conn, "_queue", None)
+            if isinstance(queue, list):
+                worst = max(worst, len(queue))
+    return worst
 
 
 # ---------------------------------------------------------------------------------------------

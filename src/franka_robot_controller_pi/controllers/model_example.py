@@ -26,7 +26,16 @@ import numpy as np
 from ..control.controller_interface import ControllerBase
 from ..hardware.franka_model import Frame, body_jacobian
 from ..hardware.hardware_interface import FrankaModelInterface, FrankaStateInterface
-from .base import BackgroundLogger, BackgroundPublisher, franka_handle, load_message, param_float, param_str, ros_time
+from .base import (
+    BackgroundLogger,
+    BackgroundPublisher,
+    franka_handle,
+    load_message,
+    param_float,
+    param_str,
+    ros_time,
+    rospy_backlog,
+)
 
 LOGGER = logging.getLogger("franka_robot_controller_pi.controllers")
 JOINT4 = "panda_joint4"  # franka::Frame::kJoint4
@@ -148,7 +157,7 @@ class ModelExampleController(ControllerBase):
             self._pub = controller_nh.advertise("model", self._msg_cls, queue_size=100 if sim_time else 1, latch=True)
         self._pub_trigger = _Trigger(self.publish_rate)
         self.publisher = BackgroundPublisher(self._publish, f"{self.name or 'model_example'}_model",
-                                             lossless=8 if sim_time else 0)
+                                             lossless=8 if sim_time else 0, backlog=lambda: rospy_backlog(self._pub))
 
     def _publish(self, sample: ModelSample) -> None:
         if self._pub is not None:
