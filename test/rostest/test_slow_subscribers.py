@@ -9,7 +9,8 @@ instead.  Checked on each topic: the stamps of what arrived follow each other at
 period of simulated time, none missing, none repeated.
 
 A subscriber that stops reading altogether (a process stopped with SIGSTOP) is waited for a
-while, then not any more: the simulation goes on and the other subscribers keep receiving.
+while, then not any more: the simulation goes on and the other subscribers keep receiving
+every message (a slow one among them is still waited for).
 """
 
 import os
@@ -106,6 +107,10 @@ class SlowSubscribersTest(unittest.TestCase):
         self.assertTrue(wait_model_running(), f"{MODEL} not running")
         subs = {topic: Slow(topic, cls) for topic, (cls, _) in TOPICS.items()}
         clock_ = Clock_()
+        end = time.monotonic() + 30.0
+        while clock_.now is None and time.monotonic() < end:
+            time.sleep(0.1)
+        self.assertIsNotNone(clock_.now, "no /clock")
         time.sleep(1.0)
         for s in subs.values():
             s.collecting = True
@@ -132,26 +137,48 @@ class SlowSubscribersTest(unittest.TestCase):
         self.assertTrue(wait_model_running(), f"{MODEL} not running")
         child = subprocess.Popen([sys.executable, "-c", STUCK_CHILD], stdout=subprocess.PIPE, text=True)
         try:
-            self.assertEqual(child.stdout.readline().strip(), "ready", "the subscriber process did not start")
+            ready = []
+            reader = threading.Thread(target=lambda: ready.append(child.stdout.readline().strip()), daemon=True)
+            reader.start()
+            reader.join(60.0)
+            self.assertEqual(ready, ["ready"], "the subscriber process did not start")
             os.kill(child.pid, signal.SIGSTOP)  # connected, and reading nothing from now on
             clock_ = Clock_()
-            fresh = Slow("/joint_states", JointState, delay=0.0)  # another subscriber, reading as it should
-            fresh.collecting = True
-            # Its sockets fill, rospy's queues for it fill, the publishers wait STALL_S (2 s) and
-            # then give up on it.  Afterwards the simulation runs at the speed it has without it.
-            time.sleep(6.0)
-            wall0, sim0, n0 = time.monotonic(), clock_.now, len(fresh.stamps)
+            # Live subscribers beside it: one of ~model slower than the simulation (at most 250
+            # messages a wall second; the node makes 100 per simulated second at several times real
+            # time), so it is waited for, and one of /joint_states.  The stopped one is given up on
+            # once its sockets and rospy's queue for it are full (~model's 8 kB messages fill them
+            # in seconds) and it has taken nothing for 2 s; then the simulation runs at the slow
+            # live subscriber's pace, and both live ones get every message.
+            live = {f"/{MODEL}/model": Slow(f"/{MODEL}/model", FrankaModel, delay=0.004),
+                    "/joint_states": Slow("/joint_states", JointState, delay=0.0)}
+            for sub in live.values():
+                sub.collecting = True
+            end = time.monotonic() + 30.0
+            rate = 0.0
+            while time.monotonic() < end:
+                wall0, sim0 = time.monotonic(), clock_.now
+                time.sleep(1.0)
+                if sim0 is not None and clock_.now is not None:
+                    rate = (clock_.now - sim0) / (time.monotonic() - wall0)
+                    if rate > 0.2:
+                        break
+            self.assertGreater(rate, 0.2, "the simulation stays held up by the stopped subscriber")
+            n0 = {topic: len(sub.stamps) for topic, sub in live.items()}
+            wall0, sim0 = time.monotonic(), clock_.now
             time.sleep(4.0)
             wall, sim = time.monotonic() - wall0, clock_.now - sim0
-            with fresh.lock:
-                stamps = np.asarray(fresh.stamps[n0:])
             clock_.close()
-            rospy.loginfo(f"with a stopped subscriber: simulated {sim:.2f} s in {wall:.2f} s wall, "
-                          f"{len(stamps)} joint states to a live subscriber")
-            # Waiting LOSSLESS_WAIT_S (1 s) for every submit would make ~0.03x; full speed is 3-10x.
-            self.assertGreater(sim / wall, 0.5, "the simulation is held up by the stopped subscriber")
-            self.assertGreater(len(stamps), 0.5 * wall * 30.0 * 0.5, "the live subscriber hardly receives")
-            self.assertLess(float(np.max(np.diff(stamps))), 1.5 / 30.0, "the live subscriber lost messages")
+            rospy.loginfo(f"with a stopped subscriber: simulated {sim:.2f} s in {wall:.2f} s wall")
+            # Waiting for the stopped subscriber makes ~0.01x (a second per message).
+            self.assertGreater(sim / wall, 0.2, "the simulation is held up by the stopped subscriber")
+            for topic, period in ((f"/{MODEL}/model", 0.01), ("/joint_states", 1.0 / 30.0)):
+                with live[topic].lock:
+                    stamps = np.asarray(live[topic].stamps[n0[topic]:])
+                rospy.loginfo(f"{topic}: {len(stamps)} messages to a live subscriber")
+                self.assertGreater(len(stamps), 10, f"{topic}: the live subscriber hardly receives")
+                self.assertLess(float(np.max(np.diff(stamps))), 1.5 * period,
+                                f"{topic}: the live subscriber lost messages: given up on with the stopped one?")
         finally:
             os.kill(child.pid, signal.SIGCONT)
             child.kill()

@@ -190,20 +190,23 @@ class BackgroundPublisher:
     the robot went through at the configured rate, however busy the machine is.  In real time
     ``submit`` never waits.
 
-    ``backlog`` (lossless only): a callable giving the number of messages waiting in the ROS
-    publishers' own queues (:func:`rospy_backlog`).  rospy drops the oldest message of a
-    connection whose queue is full, so before each publish the thread waits while the backlog is
-    ``backlog_limit`` or more: a subscriber slower than the simulation slows the simulation
-    (through ``submit``) instead of losing messages.  A backlog that does not shrink within
-    ``STALL_S`` (a subscriber that stopped reading) is not waited for again until it has drained:
-    rospy's queue then drops for that subscriber, and the others go on at full speed.
+    ``backlog`` (lossless only): a callable listing the ROS publishers' subscriber connections
+    as ``(connection, queued, sent)``: messages waiting in rospy's queue for it, messages written
+    to it so far (:func:`rospy_connections`).  rospy drops the oldest message of a connection
+    whose queue is full, so before each publish the thread waits while a connection has
+    ``backlog_limit`` or more queued: a subscriber slower than the simulation slows the
+    simulation (through ``submit``) instead of losing messages.  A connection that takes no
+    message for ``STALL_S`` while it has a backlog (a subscriber that stopped reading) is not
+    waited for again until its backlog has drained: rospy's queue drops its oldest messages
+    meanwhile; the other connections are waited for as before.
     """
 
     LOSSLESS_WAIT_S = 1.0
     STALL_S = 2.0
+    POLL_S = 0.002
 
     def __init__(self, publish: Callable, name: str, capacity: int = 256, lossless: int = 0,
-                 backlog: Optional[Callable[[], int]] = None, backlog_limit: int = 50):
+                 backlog: Optional[Callable[[], list]] = None, backlog_limit: int = 50):
         if lossless and not 0 < lossless < capacity:
             raise ValueError(f"lossless must be in (0, capacity={capacity}), got {lossless}")
         if backlog_limit < 1:
@@ -211,7 +214,8 @@ class BackgroundPublisher:
         self._publish = publish
         self._backlog = backlog if lossless else None
         self._backlog_limit = backlog_limit
-        self._stalled = False
+        self._stalled: set = set()    # connections not waited for until their backlog drains
+        self._progress: dict = {}     # connection -> (messages sent, when that count was first seen)
         self._stalls = 0
         self._name = name
         self._queue: deque = deque(maxlen=capacity)
@@ -232,13 +236,15 @@ class BackgroundPublisher:
 
     @property
     def stalls(self) -> int:
-        """How often a backlog did not drain within STALL_S (a subscriber not reading)."""
+        """How often a connection with a backlog took nothing for STALL_S (a subscriber not reading)."""
         return self._stalls
 
     def start(self) -> None:
         if self._thread is not None and self._thread.is_alive() and self._stop is not None and not self._stop.is_set():
             return
         self._queue.clear()
+        self._stalled.clear()
+        self._progress.clear()
         self._stop = threading.Event()
         self._done = self._submitted
         self._thread = threading.Thread(target=self._run, args=(self._stop,), name=self._name, daemon=True)
@@ -276,6 +282,8 @@ class BackgroundPublisher:
                         self._drained.notify_all()
                 if self._backlog is not None:
                     self._wait_for_subscribers(stop)
+                    if stop.is_set():
+                        break
                 try:
                     self._publish(snapshot)
                 except Exception as exc:  # noqa: BLE001 - the loop must survive a bad publish
@@ -285,25 +293,40 @@ class BackgroundPublisher:
                 self._done = seq
 
     def _wait_for_subscribers(self, stop: threading.Event) -> None:
+        """Until every connection not stalled has fewer than ``backlog_limit`` messages queued."""
         try:
-            if self._backlog() < self._backlog_limit:
-                self._stalled = False
-                return
-            if self._stalled:
-                return
-            deadline = _time.monotonic() + self.STALL_S
-            while self._backlog() >= self._backlog_limit:
-                if stop.is_set():
+            while not stop.is_set():
+                now = _time.monotonic()
+                conns = self._backlog()
+                present = {conn for conn, _, _ in conns}
+                self._progress = {c: v for c, v in self._progress.items() if c in present}
+                self._stalled &= present
+                waiting = False
+                for conn, queued, sent in conns:
+                    if queued < self._backlog_limit:
+                        self._progress.pop(conn, None)
+                        if conn in self._stalled:
+                            self._stalled.discard(conn)
+                            LOGGER.info("%s: a subscriber that had stopped reading has caught up", self._name)
+                        continue
+                    if conn in self._stalled:
+                        continue
+                    seen = self._progress.get(conn)
+                    if seen is None or seen[0] != sent:
+                        self._progress[conn] = (sent, now)  # it reads: wait for it
+                        waiting = True
+                    elif now - seen[1] >= self.STALL_S:
+                        self._stalled.add(conn)
+                        self._stalls += 1
+                        if self._stalls == 1 or self._stalls % 100 == 0:
+                            LOGGER.warning("%s: a subscriber has taken no message for %.1f s with %d queued (stall "
+                                           "%d): not waiting for it until it catches up; rospy drops its oldest "
+                                           "messages meanwhile", self._name, self.STALL_S, queued, self._stalls)
+                    else:
+                        waiting = True
+                if not waiting:
                     return
-                if _time.monotonic() > deadline:
-                    self._stalled = True
-                    self._stalls += 1
-                    if self._stalls == 1 or self._stalls % 100 == 0:
-                        LOGGER.warning("%s: a subscriber is %d or more messages behind for %.1f s (stall %d): not "
-                                       "waiting for it until it catches up; rospy drops its oldest messages meanwhile",
-                                       self._name, self._backlog_limit, self.STALL_S, self._stalls)
-                    return
-                _time.sleep(0.0005)
+                _time.sleep(self.POLL_S)
         except Exception as exc:  # noqa: BLE001 - a failing probe must not stop the publishing
             self._backlog = None
             LOGGER.error("%s: cannot read the publishers' queues (%s); not waiting for subscribers", self._name, exc)
@@ -322,22 +345,24 @@ class BackgroundPublisher:
         return True
 
 
-def rospy_backlog(*publishers) -> int:
-    """The longest queue of messages waiting to be written among the connections of these
-    rospy publishers (0 for none, or for objects that are not rospy publishers).
+def rospy_connections(*publishers) -> list:
+    """``(connection, queued, sent)`` for every subscriber connection of these rospy publishers
+    that has a queue (publishers made with a ``queue_size``); objects that are not rospy
+    publishers, and closed ones, have none.
 
-    rospy keeps a queue per subscriber connection (``QueuedConnection``) when a publisher has a
-    ``queue_size``; its writer thread takes the whole queue at once, so the length counts the
-    messages not yet handed to the socket.
+    rospy keeps a queue per connection (``QueuedConnection``) whose writer thread takes the whole
+    queue at once: ``queued`` counts the messages not yet handed to that thread, ``sent`` the
+    messages written to the socket so far (the transport's ``stat_num_msg``), which stops
+    growing when the subscriber stops reading and its socket is full.
     """
-    worst = 0
+    out = []
     for pub in publishers:
         impl = getattr(pub, "impl", None)
         for conn in list(getattr(impl, "connections", None) or ()):
             queue = getattr(conn, "_queue", None)
             if isinstance(queue, list):
-                worst = max(worst, len(queue))
-    return worst
+                out.append((conn, len(queue), int(getattr(conn, "stat_num_msg", 0))))
+    return out
 
 
 # ---------------------------------------------------------------------------------------------

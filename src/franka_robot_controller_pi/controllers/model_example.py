@@ -34,7 +34,7 @@ from .base import (
     param_float,
     param_str,
     ros_time,
-    rospy_backlog,
+    rospy_connections,
 )
 
 LOGGER = logging.getLogger("franka_robot_controller_pi.controllers")
@@ -157,7 +157,8 @@ class ModelExampleController(ControllerBase):
             self._pub = controller_nh.advertise("model", self._msg_cls, queue_size=100 if sim_time else 1, latch=True)
         self._pub_trigger = _Trigger(self.publish_rate)
         self.publisher = BackgroundPublisher(self._publish, f"{self.name or 'model_example'}_model",
-                                             lossless=8 if sim_time else 0, backlog=lambda: rospy_backlog(self._pub))
+                                             lossless=8 if sim_time else 0,
+                                             backlog=lambda: rospy_connections(self._pub))
 
     def _publish(self, sample: ModelSample) -> None:
         if self._pub is not None:

@@ -37,7 +37,15 @@ from ..hardware.hardware_interface import (
     JointStateInterface,
 )
 from ..panda.errors import ERROR_NAMES
-from .base import BackgroundPublisher, load_message, param_float, param_joint_names, param_str, ros_time, rospy_backlog
+from .base import (
+    BackgroundPublisher,
+    load_message,
+    param_float,
+    param_joint_names,
+    param_str,
+    ros_time,
+    rospy_connections,
+)
 
 JOINT_STATES_TOPIC = "/joint_states"
 FRANKA_STATES_TOPIC = "franka_states"  # relative to the controller's namespace
@@ -127,7 +135,7 @@ class FrankaStateController(ControllerBase):
             self._pub_wrench = controller_nh.advertise(F_EXT_TOPIC, WrenchStamped, queue_size=queue)
         pubs = [p for p in (self._pub_joints, self._pub_franka, self._pub_wrench) if p is not None]
         self.publisher = BackgroundPublisher(self._publish, f"{self.name or 'franka_state_controller'}_publisher",
-                                             lossless=8 if sim_time else 0, backlog=lambda: rospy_backlog(*pubs))
+                                             lossless=8 if sim_time else 0, backlog=lambda: rospy_connections(*pubs))
 
     def starting(self, time: float) -> None:
         self._next = time
