@@ -160,6 +160,8 @@ _PLAN_EDGE = ("precision only: moves the brake-or-not decision by at most 2e-9 o
               "the brake-and-return plan stops short by under 1e-9 of d and covers the rest in microseconds, so "
               "the 1 ms samples are those of the single brake (test_a_goal_just_beyond_the_stopping_distance_is_"
               "reached_without_a_stop passes on these mutants: no stop sampled, the same duration)")
+_ZERO_SEGMENT = ("at the boundary the extra segment lasts 0 s (up to rounding) and the cruise after it is the "
+                 "same: no sample changes")
 _SIGN_OF_ZERO = ("_sign(0) is never used: every caller has x != 0 (a moving joint's v, a distance r != 0) or "
                  "multiplies it into a product only tested together with v != 0")
 _SAME_SIGN = ("v0 != 0 here (the caller plans a joint at rest otherwise), so r / v0 and r * v0 have the same sign "
@@ -285,6 +287,52 @@ EQUIVALENT: dict = {
         ("_cruise_for_duration", "if r * v0 <= 0.0 or", "if r * v0 < 0.0 or", _SAME_SIGN),
         ("_cruise_for_duration", "v0 * v0 / (2.0 * amax) > abs(r) * (1.0 + _STOP_SLACK)",
          "v0 * v0 / (2.0 * amax) >= abs(r) * (1.0 + _STOP_SLACK)", _STOP_BOUNDARY),
+        # the run of 2026-12-25 at c22764e, its first complete one
+        ("Plan1D.sample", "if t >= self.t_end:", "if t > self.t_end:", "at t == t_end the final brake's "
+         "formula has r = 0: the goal and velocity 0 exactly (with no final brake, t_end is its start and a = 0)"),
+        ("Plan1D.sample", "if t >= self._t_final:", "if t > self._t_final:", _CONTINUOUS),
+        ("TrapezoidProfile.reset", "self._tau[:] = 0.0", "", "a joint's _tau is read only while it has a plan, "
+         "and set_goal sets it to 0 when it plans the joint: what reset leaves there is never read"),
+        ("TrapezoidProfile.set_goal", "if self.synchronize and len(idx) > 1:", "len(idx) >= 1", "with one joint T "
+         "is its own duration: the loop skips it (t_end >= T)"),
+        ("TrapezoidProfile.set_goal", "if p.t_end <= 0.0 or p.t_end >= T * (1.0 - 1e-12):", "", "the skip only "
+         "saves work: a joint whose plan lasts T already (the slowest) keeps it, as no candidate is strictly "
+         "closer to T than 0; a plan of length 0 is a joint at its goal at rest, which re-plans to length 0, not "
+         "closer either (or one moving slower than 1e-154 rad/s, whose braking distance underflows)"),
+        ("TrapezoidProfile.set_goal", "if not lam > 1e-12:", "if not lam >= 1e-12:", "precision only: differs only "
+         "for lam exactly 1e-12"),
+        ("TrapezoidProfile.set_goal", "if abs(cand.t_end - T) < abs(p.t_end - T):", "", "the candidate lasts T "
+         "(closed forms, up to rounding) or is the joint's own plan again (lam = 1, a cruise clamped to the "
+         "speed): it is never farther from T than the own plan, so how the two distances are compared matters "
+         "only at rounding level; test_synchronised_replans_of_moving_joints_all_last_the_slowest_joints_time "
+         "(300 seeded replans) and a search of 3000 random ones found no difference"),
+        ("TrapezoidProfile.step", "(math.isfinite(period) and period > 0.0) else 0.0",
+         "(math.isfinite(period) and period >= 0.0) else 0.0", "a period of 0.0 gives dt = 0 either way"),
+        ("VelocityRamp.__init__", "self.t = 0.0", "self.t = 1.0", "the ramp's clock is only compared with the "
+         "t_end values set from it (set_command: t + duration): a start at 1 shifts both"),
+        ("VelocityRamp.__init__", "self.limited = np.zeros(n, dtype=bool)", "", "limited is only stored into and "
+         "read as truth values: a float array of 0.0 / 1.0 gives the same"),
+        ("VelocityRamp.__init__", "self._announced = np.zeros(n, dtype=bool)", "", "_announced is only stored "
+         "into and read as truth values: a float array of 0.0 / 1.0 gives the same"),
+        ("VelocityRamp.__init__", "self.last_brake = (0, 0)", "", "last_brake is read only after brake_notices "
+         "counted a braking, which sets it first"),
+        ("VelocityRamp.allowed_speed", "if distance <= 0.0:", "if distance < 0.0:", "at distance 0 the formula "
+         "gives sqrt(aT^2) - aT = 0 too"),
+        ("VelocityRamp.step", "self.last_brake = (j, 1 if want > 0.0 else -1)", "1 if want >= 0.0 else -1",
+         "want != 0 where this runs (the condition before it)"),
+        ("_per_joint", ".reshape(-1)", ".reshape(-2)", "numpy takes any negative size as the unknown one"),
+        ("_rest_scale", "return min(4.0 * d / (amax * T * T), 1.0)", "return min(4.0 * d / (amax * T * T), 2.0)",
+         "T is at least this joint's own duration (the slowest joint's), which is at least its triangle time "
+         "2 sqrt(d/a): 4d/(aT^2) <= 1 up to rounding"),
+        ("_sign", "return 1.0 if x > 0.0 else", "return 1.0 if x >= 0.0 else", _SIGN_OF_ZERO),
+        ("_sign", "(-1.0 if x < 0.0 else 0.0)", "(-1.0 if (x < 0.0) or True else 0.0)", _SIGN_OF_ZERO),
+        ("plan_trapezoid", "if w > vmax:", "if w >= vmax:", _ZERO_SEGMENT),
+        ("plan_trapezoid", "if cruise > 0.0:", "if cruise >= 0.0:", _ZERO_SEGMENT),
+        ("plan_trapezoid", "if vp > vmax:", "if vp >= vmax:", _ZERO_SEGMENT),
+        ("plan_trapezoid", "elif vp > w:", "elif vp >= w:", _ZERO_SEGMENT),
+        ("plan_trapezoid", "segments.append((0.0, -s * amax))", "", "the final brake's entry is a placeholder: "
+         "Plan1D reads only that it is there (segments[:-1], `if segments`) and solves the brake from the state "
+         "it reaches"),
     ],
     "kinematics": [
         ("PandaKinematics._bounded_step", "dq[free] = 0.0", "", "dq[free] is replaced by the reduced solve "

@@ -1421,3 +1421,156 @@ def test_velocity_ramp_bad_period_is_a_cycle_that_never_happened(period):
     _, vs_twin = run_ramp(twin, q, 300)
     assert np.array_equal(vs, vs_twin)
     assert ramp.brake_notices == twin.brake_notices == 1 and vs[-1, 0] == 0.0
+
+
+# ---------------------------------------------------------------------------------------------
+# Mutation survivors of 2026-12-25 (docs/MUTATION.md, motion): each test below fails on the bug
+# it names.
+# ---------------------------------------------------------------------------------------------
+
+
+def test_a_velocity_so_small_that_braking_moves_nothing_is_a_plan_at_the_goal():
+    # At the goal with a velocity whose braking distance underflows (0.5 * 1e-200 * 1e-200 = 0):
+    # the brake ends exactly on the goal, the plan is that brake alone.
+    p = plan_trapezoid(0.3, 1e-200, 0.3, 1.0, 1.0)
+    assert p.duration == 0.0 and p.goal == 0.3
+    assert p.sample(0.0) == (0.3, 0.0) and p.sample(1.0) == (0.3, 0.0)
+
+
+def test_a_new_trapezoid_profile_is_at_rest_before_any_reset():
+    p = TrapezoidProfile(ACC)
+    assert p.done and not p.moving.any()
+    q, v = p.step(DT)
+    assert np.all(q == 0.0) and np.all(v == 0.0)
+    assert np.all(p.remaining() == 0.0)
+
+
+def test_a_goal_at_the_current_position_with_a_new_speed_is_done_at_once():
+    p = TrapezoidProfile(ACC)
+    p.reset(START_POSE)
+    p.set_goal(START_POSE[:2], [0.2, 0.3], joints=[0, 1])  # where it is, a speed it has not had
+    assert p.done and np.all(p.durations() == 0.0)
+    assert np.all(p.q == np.asarray(START_POSE)) and np.all(p.v == 0.0)
+
+
+def test_set_goal_does_not_move_the_command_before_the_next_step():
+    p = TrapezoidProfile(ACC)
+    p.reset(START_POSE)
+    p.set_goal([START_POSE[0] + 0.5], [0.5], joints=[0])
+    assert p.q[0] == START_POSE[0] and p.v[0] == 0.0  # the plan starts from here at the next step
+    p.set_goal([START_POSE[0] - 0.5], [0.5], joints=[0])  # replaced in the same cycle: planned from here
+    assert p.durations()[0] == pytest.approx(rest_to_rest_duration(0.5, 0.5, ACC[0]), rel=1e-12)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -1e-3, 0.0])
+def test_a_bad_period_does_not_advance_the_profile(bad):
+    p = TrapezoidProfile(ACC)
+    p.reset(START_POSE)
+    p.set_goal([START_POSE[0] + 0.5], [0.5], joints=[0])
+    p.step(DT)
+    before = p.q.copy(), p.v.copy(), p.remaining().copy()
+    q, v = p.step(bad)
+    assert np.all(q == before[0]) and np.all(v == before[1]) and np.all(p.remaining() == before[2])
+
+
+def test_the_profile_is_done_at_the_step_that_reaches_the_end_of_its_plan():
+    # d = 1, v = 1, a = 1: a triangle of exactly 2 s; four steps of 0.5 s (all exact in binary).
+    p = TrapezoidProfile([1.0] * 7)
+    p.reset([0.0] * 7)
+    p.set_goal([1.0], [1.0], joints=[0])
+    assert p.durations()[0] == 2.0
+    for _ in range(3):
+        p.step(0.5)
+        assert not p.done
+    q, v = p.step(0.5)
+    assert p.done and q[0] == 1.0 and v[0] == 0.0
+
+
+def test_synchronised_joints_at_rest_scale_speed_and_acceleration_together():
+    # joint 0 over 1.0 rad (2.5 s at 0.5 rad/s, 1 rad/s^2) sets T; joint 1 over 0.25 rad scales
+    # its speed and acceleration by lambda = 0.25: peak 0.125 rad/s at 0.25 rad/s^2 (not the
+    # full acceleration with a lower cruise speed).
+    p = TrapezoidProfile([1.0] * 7, synchronize=True)
+    p.reset([0.0] * 7)
+    p.set_goal([1.0, 0.25], [0.5, 0.5], joints=[0, 1])
+    assert p.durations()[1] == pytest.approx(2.5, rel=1e-9)
+    _, vs = run_profile(p)
+    acc = np.abs(np.diff(np.concatenate([np.zeros((1, 7)), vs]), axis=0)) / DT
+    assert vs[:, 1].max() == pytest.approx(0.125, rel=1e-6)
+    assert acc[:, 1].max() == pytest.approx(0.25, rel=1e-3)
+
+
+def test_a_scalar_goal_and_speed_apply_to_every_named_joint():
+    p = TrapezoidProfile(ACC)
+    p.reset(START_POSE)
+    p.set_goal(0.25, 0.5, joints=[2, 4])
+    assert p.goal[2] == 0.25 and p.goal[4] == 0.25 and p.speed[2] == 0.5 and p.speed[4] == 0.5
+
+
+def test_goals_that_are_not_numbers_are_a_value_error():
+    p = TrapezoidProfile(ACC)
+    p.reset(START_POSE)
+    with pytest.raises(ValueError):
+        p.set_goal(["left"] * 7, 0.5)
+    with pytest.raises(ValueError):
+        VelocityRamp(["fast"] * 7)
+
+
+def test_velocity_ramp_refuses_a_zero_acceleration_and_takes_a_zero_margin():
+    with pytest.raises(ValueError, match="acceleration"):
+        VelocityRamp([1.0] * 6 + [0.0])
+    assert VelocityRamp(ACC, margin=0.0).margin == 0.0
+
+
+def _nice_limits(q_max=2.0):
+    n = 7
+    return FCI_LIMITS.__class__(q_min=np.full(n, -q_max), q_max=np.full(n, q_max), dq_max=np.full(n, 2.0),
+                                ddq_max=np.full(n, 10.0), dddq_max=np.full(n, 1000.0), tau_max=np.full(n, 87.0),
+                                dtau_max=np.full(n, 1000.0))
+
+
+def test_velocity_ramp_limit_braking_boundaries_exactly():
+    # a = 1, T = 0.5: aT = 0.5.  A stop line 0.375 away allows exactly sqrt(0.25 + 0.75) - 0.5 = 0.5.
+    lim = _nice_limits()
+    ramp = VelocityRamp([1.0] * 7, limits=lim, margin=0.0, emergency_acceleration=[100.0] * 7)
+    ramp.set_command([1.0], [10.0], joints=[0])
+    q = np.zeros(7)
+    q[0] = 2.0 - 0.375
+    v = ramp.step(q, 0.5)
+    # new = 0 + aT = 0.5 = allowed: not limited (new > up is false), and no parking (up < aT false)
+    assert v[0] == 0.5 and not ramp.limited[0]
+    # moving at exactly aT with less room than that: parks
+    q[0] = 2.0 - 0.25
+    v = ramp.step(q, 0.5)
+    assert v[0] == 0.0 and ramp.limited[0]
+
+
+def test_velocity_ramp_lower_limit_braking_is_reported_as_lower():
+    lim = _nice_limits()
+    ramp = VelocityRamp([1.0] * 7, limits=lim, margin=0.0, emergency_acceleration=[100.0] * 7)
+    ramp.set_command([-1.0], [10.0], joints=[3])
+    q = np.zeros(7)
+    q[3] = -2.0 + 0.375
+    v = ramp.step(q, 0.5)
+    assert v[3] == -0.5 and not ramp.limited[3]  # exactly the allowed speed: not braking yet
+    q[3] = -2.0 + 0.1  # moving at -aT with less room than that: parks
+    v = ramp.step(q, 0.5)
+    assert v[3] == 0.0 and ramp.limited[3] and ramp.brake_notices == 1 and ramp.last_brake == (3, -1)
+
+
+def test_synchronised_replans_of_moving_joints_all_last_the_slowest_joints_time():
+    # Joints 0 and 1 moving (a first synchronised goal, interrupted), then a new goal for 0, 1 and
+    # 2 (at rest): every joint's new plan lasts T, the slowest one's, in 300 seeded scenarios of
+    # short motions (where the cruise-speed formulas' discriminants are small).
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        p = TrapezoidProfile([1.0] * 7, synchronize=True)
+        p.reset([0.0] * 7)
+        p.set_goal(rng.uniform(-1, 1, 2), rng.uniform(0.1, 1.0, 2), joints=[0, 1])
+        for _ in range(int(rng.integers(10, 800))):
+            p.step(DT)
+        goal, speed = rng.uniform(-1, 1, 3), rng.uniform(0.1, 1.0, 3)
+        p.set_goal(goal, speed, joints=[0, 1, 2])
+        d = p.durations()[:3]
+        moving = d > 0.0
+        assert np.all(np.abs(d[moving] - d.max()) <= 1e-9 * d.max() + 1e-12), (goal, speed, d)
