@@ -162,6 +162,9 @@ _PLAN_EDGE = ("precision only: moves the brake-or-not decision by at most 2e-9 o
               "reached_without_a_stop passes on these mutants: no stop sampled, the same duration)")
 _ZERO_SEGMENT = ("at the boundary the extra segment lasts 0 s (up to rounding) and the cruise after it is the "
                  "same: no sample changes")
+_ON_THE_BOUND = ("precision only: a target exactly on a bound is fixed there (dq = bound - q, the same value up "
+                 "to rounding), and the full solution solves the reduced system of the others too (A and H differ "
+                 "only on the diagonal)")
 _SIGN_OF_ZERO = ("_sign(0) is never used: every caller has x != 0 (a moving joint's v, a distance r != 0) or "
                  "multiplies it into a product only tested together with v != 0")
 _SAME_SIGN = ("v0 != 0 here (the caller plans a joint at rest otherwise), so r / v0 and r * v0 have the same sign "
@@ -346,6 +349,55 @@ EQUIVALENT: dict = {
         ("matrix_to_quaternion", "if tr > 0.0:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:", "", _SHEPPERD),
         ("matrix_to_quaternion", "elif R[1, 1] > R[2, 2]:", "", _SHEPPERD),
+        # the run of 2026-12-25 at c22764e, its first complete one
+        ("PandaKinematics._bounded_step", "(target < lo) | (target > hi)", "", _ON_THE_BOUND),
+        ("PandaKinematics._bounded_step", "dq = np.where(target < lo, lo - q, np.where(target > hi, hi - q, dq))",
+         "", _ON_THE_BOUND),
+        ("PandaKinematics._chain", "F = np.empty((8, 4, 4))", "F = np.empty((9, 4, 4))", _SCRATCH),
+        ("PandaKinematics._chain", "for i in range(1, NUM_JOINTS):", "for i in range(NUM_JOINTS):", "F[0] is the "
+         "identity: the extra first product F[0] M[0] is M[0], which F[1] holds already"),
+        ("PandaKinematics._check_q", ".reshape(-1)", ".reshape(-2)", "numpy takes any negative size as the "
+         "unknown one"),
+        ("PandaKinematics._error", "e[3:] = rotation_log(Tt[:3, :3] @ T[:3, :3].T)", "", "rotation_log reads "
+         "rows 0-2 and columns 0-2 only: a 4x3 or 3x4 product has the same entries there"),
+        ("PandaKinematics._lm", "lam_scale *= 8.0", "lam_scale *= 9.0", "convergence speed only: the damping's "
+         "growth per refused step, 8 or 9, changes 60 seeded descents by under 1 % (703 vs 707 iterations, the "
+         "same 50 solved); test_a_single_descent_from_the_start_pose_solves_most_of_the_workspace_quickly "
+         "catches the damping that never falls and the high floor"),
+        ("PandaKinematics._lm", "if lam_scale > 1e8:", "", "precision only: lam_scale is 8^k 0.3^m (floored at "
+         "1e-3); it passes 1e8 in one step of x8, so the threshold's exact value or strictness changes nothing"),
+        ("PandaKinematics._lm", "stall = 99", "stall = 100", "the loop ends for stall >= 99 right after, and the "
+         "outer check stall >= 8 ends it too"),
+        ("PandaKinematics._lm", "if stall >= 99:", "", "a descent whose step was refused has stall 99 and q, E "
+         "unchanged: the outer loop's next check (stall >= 8) ends it with the same result"),
+        ("PandaKinematics.solve_ik", "dtype=float", "dtype=None", _FLOAT_ARGS),
+        ("PandaKinematics.solve_ik", "dtype=float", ", )", _FLOAT_ARGS),
+        ("PandaKinematics.solve_ik", "> 1e-6 or np.linalg.det(Rt) < 0.0:", ">= 1e-6 or", "precision only: an "
+         "orthonormality error of exactly 1e-6"),
+        ("PandaKinematics.solve_ik", "> 1e-6 or np.linalg.det(Rt) < 0.0:", "np.linalg.det(Rt) <= 0.0:", "a matrix "
+         "that passes the orthonormality check has determinant +-1, never 0"),
+        ("PandaKinematics.solve_ik", "if np.any(lo >= hi):", "if np.any(lo > hi):", "precision only: lo == hi "
+         "needs the margin to be half a joint's range to the last bit"),
+        ("PandaKinematics.solve_ik", "if dist > self._reach[idx] + 1e-3:", "if dist >=", "precision only: a target "
+         "exactly 1 mm beyond the reach bound (itself sound by 1 mm)"),
+        ("PandaKinematics.solve_ik", "timed_out = False", "", "overwritten by the first attempt's result; without "
+         "an attempt the deadline check has set it"),
+        ("PandaKinematics.solve_ik", "if time.perf_counter() >= deadline:", "if time.perf_counter() > deadline:",
+         "precision only: the clock reading exactly the deadline"),
+        ("PandaKinematics.solve_ik", "elif best is None or E < best[0]:", "E <= best[0]", "precision only: two "
+         "failed attempts with exactly the same error"),
+        ("rotation_log", "if theta < 1e-5:", "if theta <= 1e-5:", _CONTINUOUS),
+        ("rotation_log", "if theta < math.pi - 1e-3:", "", "precision only: both branches are exact in real "
+         "arithmetic wherever 1 - c is not small (theta > 2.1 rad): the branch point moves, the result by rounding"),
+        ("rotation_log", "one_c = 1.0 - c", "one_c = 2.0 - c", "one_c only scales the three diagonal entries "
+         "alike (it is > 0 either way): the largest is the same"),
+        ("rotation_log", "diag = ((r00 - c) / one_c, (r11 - c) / one_c, (r22 - c) / one_c)", "", "the choice of "
+         "column only keeps its axis component away from 0: the mutated weights pick an entry at least half the "
+         "largest (a weight (1 - c)^2 ~ 4), or the same one (r + c gives a^2 - 1 <= 0): the axis to rounding"),
+        ("rotation_log", "dtype=float", "dtype=None", _FLOAT_ARGS),
+        ("rotation_log", "dtype=float", ", )", _FLOAT_ARGS),
+        ("rotation_log", "if axis[0] * wx + axis[1] * wy + axis[2] * wz < 0.0:", "<= 0.0:", "the dot product is "
+         "2 sin(theta) > 0 for the right sign: 0 only at theta = pi, where both signs are the same rotation"),
         ("matrix_to_quaternion", "[:3, :3]", "[:4, :3]", "only R[0..2, 0..2] is read"),
         ("matrix_to_quaternion", "[:3, :3]", "[:3, :4]", "only R[0..2, 0..2] is read"),
         ("matrix_to_quaternion", "q /= np.linalg.norm(q)", "q *= np.linalg.norm(q)", "precision only: q is "

@@ -746,3 +746,140 @@ def test_a_stopped_descent_returns_a_configuration_inside_the_limits_exactly():
         for k in (3, 4):
             r = K.solve_ik(target, seed, timeout=None, max_restarts=0, max_iterations=k)
             assert np.all(r.q >= LO) and np.all(r.q <= HI), r.q
+
+
+# ---------------------------------------------------------------------------------------------
+# Mutation survivors of 2026-12-25 (docs/MUTATION.md, kinematics): each test below fails on the
+# bug it names.
+# ---------------------------------------------------------------------------------------------
+
+
+def _axis_angle(axis, angle):
+    a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    Kx = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * Kx + (1.0 - math.cos(angle)) * (Kx @ Kx), a
+
+
+def test_rotation_log_of_a_tiny_rotation_is_exact():
+    # theta = 9e-6 (the small-angle branch): sin(theta) (1 + theta^2/6) is theta to ~1e-22; a wrong
+    # series term is off by ~theta^2/3 = 3e-11 relative.
+    for theta in (9e-6, 3e-6):
+        c, s = math.cos(theta), math.sin(theta)
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        w = K.rotation_log(R)
+        assert w[2] == pytest.approx(theta, rel=1e-14, abs=0.0) and w[0] == 0.0 and w[1] == 0.0
+
+
+@pytest.mark.parametrize("axis", [(1, 0, 0), (0, 1, 0), (0, 0, 1), (0, -1, 0), (-1, 0, 0), (0, 0, -1),
+                                  (0.6, 0.8, 0.0), (0.2, -0.3, 0.93), (-0.7, 0.1, -0.4)])
+@pytest.mark.parametrize("gap", [1e-4, 5e-4])
+def test_rotation_log_near_pi_gives_axis_times_angle_also_from_a_4x4(axis, gap):
+    theta = math.pi - gap  # the near-pi branch
+    R3, a = _axis_angle(axis, theta)
+    np.testing.assert_allclose(K.rotation_log(R3), theta * a, atol=1e-9)
+    T = K.transform(R3, (0.1, -0.2, 0.3))  # a 4x4 transform: its rotation part
+    w = K.rotation_log(T)
+    assert w.shape == (3,)
+    np.testing.assert_allclose(w, theta * a, atol=1e-9)
+
+
+def test_matrix_to_quaternion_round_trips_in_every_branch():
+    rng = np.random.default_rng(3)
+    axes = [(1, 0, 0), (0, 1, 0), (0, 0, 1), (0.9, 0.3, 0.3), (0.3, 0.9, -0.3), (0.2, -0.3, 0.9)]
+    for axis in axes + [tuple(rng.normal(size=3)) for _ in range(200)]:
+        for angle in (0.3, 2.0, 2.9, math.pi):  # trace > 0, and <= 0 with each diagonal entry largest
+            R, _ = _axis_angle(axis, angle)
+            q = K.matrix_to_quaternion(R)
+            assert q[3] >= 0.0 and abs(np.linalg.norm(q) - 1.0) < 1e-12
+            np.testing.assert_allclose(K.quaternion_to_matrix(*q), R, atol=1e-12)
+
+
+def test_joint_positions_as_a_column_are_read_and_bad_ones_named():
+    q = np.asarray(START_POSE, dtype=float)
+    np.testing.assert_array_equal(K.pose("panda_hand", q.reshape(7, 1)), K.pose("panda_hand", q))
+    with pytest.raises(ValueError, match=r"^q: expected 7 joint positions, got 6$"):
+        K.pose("panda_hand", q[:6])
+    with pytest.raises(ValueError, match=r"^q: contains NaN or inf$"):
+        K.pose("panda_hand", [math.nan] * 7)
+    with pytest.raises(ValueError):
+        K.pose("panda_hand", ["left"] * 7)
+    with pytest.raises(ValueError, match=r"^seed: expected 7 joint positions, got 6$"):
+        K.solve_ik(K.pose("panda_hand", q), seed=q[:6])
+
+
+def test_ik_errors_name_what_was_wrong_word_for_word():
+    T = K.pose("panda_hand", START_POSE)
+    bad = T.copy()
+    bad[0, 3] = math.nan
+    with pytest.raises(ValueError, match=r"^target: contains NaN or inf$"):
+        K.solve_ik(bad)
+    bad = T.copy()
+    bad[:3, :3] *= 1.1
+    with pytest.raises(ValueError, match=r"^target: rotation part is not a proper orthonormal matrix$"):
+        K.solve_ik(bad)
+    mirror = T.copy()
+    mirror[:3, 0] *= -1.0  # orthonormal, determinant -1
+    with pytest.raises(ValueError, match=r"^target: rotation part is not a proper orthonormal matrix$"):
+        K.solve_ik(mirror)
+    with pytest.raises(ValueError, match=r"^orientation_tolerance: must be > 0, got 0\.0$"):
+        K.solve_ik(T, orientation_tolerance=0.0)
+    with pytest.raises(ValueError, match=r"^position_tolerance: must be > 0, got -1\.0$"):
+        K.solve_ik(T, position_tolerance=-1.0)
+    text = r"^max_solutions, max_iterations must be >= 1 and max_restarts >= 0$"
+    for kw in (dict(max_solutions=0), dict(max_restarts=-1), dict(max_iterations=0)):
+        with pytest.raises(ValueError, match=text):
+            K.solve_ik(T, **kw)
+    with pytest.raises(ValueError, match=r"^frame: unknown frame 'panda_nose'; known: panda_link0, "):
+        K.solve_ik(T, frame="panda_nose")
+
+
+def test_ik_defaults_solve_for_the_hand_from_the_start_pose_and_report_time():
+    q_goal = np.asarray(START_POSE) + np.array([0.2, -0.1, 0.1, 0.15, -0.1, 0.1, 0.2])
+    T = K.pose("panda_hand", q_goal)
+    r = K.solve_ik(T, timeout=None)
+    assert r.success
+    np.testing.assert_allclose(K.pose("panda_hand", r.q), T, atol=1e-4)
+    assert r.q.dtype == np.float64 and 0.0 < r.solve_time < 10.0
+    # the default seed is the start pose: an unreachable target comes back there
+    far = K.transform(None, (2.0, 0.0, 0.5))
+    r = K.solve_ik(far)
+    assert not r.success
+    np.testing.assert_array_equal(r.q, np.asarray(START_POSE))
+
+
+def test_a_single_descent_from_the_start_pose_solves_most_of_the_workspace_quickly():
+    # 60 targets anywhere in the limits (seeded), one Levenberg-Marquardt descent each from the start
+    # pose: 50 solved in 703 iterations here.  Damping that never decreases solves 22; a damping floor
+    # of 1 needs 1001 iterations.
+    rng = np.random.default_rng(5)
+    lo, hi = np.asarray(FCI_LIMITS.q_min) + 0.2, np.asarray(FCI_LIMITS.q_max) - 0.2
+    solved = iterations = 0
+    for _ in range(60):
+        r = K.solve_ik(K.pose("panda_hand", rng.uniform(lo, hi)), timeout=None, max_restarts=0)
+        solved += r.success
+        iterations += r.iterations
+    assert solved >= 45 and iterations <= 800, (solved, iterations)
+
+
+def test_ik_seed_outside_the_limits_is_clamped_and_a_zero_budget_returns_it():
+    seed = np.asarray(START_POSE, dtype=float).copy()
+    seed[0] = FCI_LIMITS.q_max[0] + 0.5
+    seed[3] = FCI_LIMITS.q_min[3] - 0.5
+    clamped = np.clip(seed, FCI_LIMITS.q_min, FCI_LIMITS.q_max)
+    r = K.solve_ik(K.pose("panda_hand", START_POSE), seed=seed, timeout=0.0)
+    assert r.code == K.IKCode.TIMED_OUT and r.attempts == 0
+    np.testing.assert_array_equal(r.q, clamped)
+    far = K.transform(None, (2.0, 0.0, 0.5))
+    np.testing.assert_array_equal(K.solve_ik(far, seed=seed).q, clamped)
+
+
+def test_ik_with_restarts_counts_every_attempts_iterations_and_stops_at_one_solution():
+    # Ten iterations per attempt are too few from the start pose to this target: restarts follow
+    # (5 attempts, 46 iterations here).
+    q_goal = np.array([-1.953, 0.9, 0.919, -1.539, 1.709, 2.033, 2.594])
+    r = K.solve_ik(K.pose("panda_hand", q_goal), timeout=None, max_iterations=10)
+    assert r.success and r.attempts > 2
+    assert r.attempts - 1 <= r.iterations <= 10 * r.attempts  # failed attempts iterate at least once
+    assert r.iterations > 10  # more than the last attempt's
+    assert len(r.solutions) == 1  # max_solutions defaults to 1
+    assert r.message.startswith(f"solved after {r.attempts} attempt(s), {r.iterations} iterations")
