@@ -113,6 +113,19 @@ MODULES = {
         note="franka_sim_hw's compiled joint tracking cycle and external-torque step (run as Python, FRANKA_PI_JIT=0) "
         "and the methods that call them, added after franka_sim_hw's full run",
     ),
+    # the new interfaces' and controllers' core (issues 4, 7, 8): Cartesian command processing, the collision
+    # reflex and the joint trajectory's parsing, checks and tolerances
+    "fci_cartesian": Module(
+        "hardware/fci_cartesian.py", ("test_fci_cartesian.py", "test_cartesian_interfaces.py"),
+        note="libfranka's Cartesian rate limiter and checks as the simulated FCI applies them, against their own "
+        "tests and those of the Cartesian interfaces of the simulated hardware"),
+    "collision": Module(
+        "hardware/collision.py", ("test_collision.py",),
+        note="contact and collision thresholds and the collision reflex's decision"),
+    "trajectory": Module(
+        "controllers/trajectory.py", ("test_trajectory.py", "test_joint_trajectory.py"),
+        note="the joint trajectory's parsing, limit checks, segments, bridging and tolerances, against its own "
+        "tests and the joint trajectory controller's"),
     "rigid_body": Module(
         "hardware/rigid_body.py", ("test_compiled_kernels.py",),
         deselect=tuple(f"test_compiled_kernels.py::{t}" for t in (
