@@ -84,7 +84,11 @@ MODULES = {
         deselect=("test_kinematics.py::test_ik_budget_is_honoured",
                   "test_kinematics.py::test_ik_unreachable_is_no_solution"),
         note="all of it, against test_kinematics.py without its two wall-clock tests (the reach pre-check they "
-        "time is tested by attempts == 0 instead); test_ik_service.py solves with a 50 ms wall-clock budget",
+        "time is tested by attempts == 0 instead); test_ik_service.py solves with a 50 ms wall-clock budget. "
+        "Left untested (2026-12-25): the IK search's heuristics (where a restart starts: near the seed or anywhere, "
+        "its spread; a fourth round of fixing joints at their bounds; 61 iterations per attempt by default): they "
+        "change which valid solution a search finds, or how soon, never whether a result meets its tolerances, and "
+        "no test could pin them without restating the random sequence",
     ),
     "franka_sim_hw": Module(
         "hardware/franka_sim_hw.py",
@@ -178,6 +182,8 @@ _ZERO_SEGMENT = ("at the boundary the extra segment lasts 0 s (up to rounding) a
 _ON_THE_BOUND = ("precision only: a target exactly on a bound is fixed there (dq = bound - q, the same value up "
                  "to rounding), and the full solution solves the reduced system of the others too (A and H differ "
                  "only on the diagonal)")
+_CONTACT_HINT = ("_contact only lets clear_contacts skip zeroing flags that are zero already: a wrong True zeroes "
+                 "zeros again, a None is false like False; update_* sets it True whenever it writes flags")
 _SIGN_OF_ZERO = ("_sign(0) is never used: every caller has x != 0 (a moving joint's v, a distance r != 0) or "
                  "multiplies it into a product only tested together with v != 0")
 _SAME_SIGN = ("v0 != 0 here (the caller plans a joint at rest otherwise), so r / v0 and r * v0 have the same sign "
@@ -349,6 +355,14 @@ EQUIVALENT: dict = {
         ("plan_trapezoid", "segments.append((0.0, -s * amax))", "", "the final brake's entry is a placeholder: "
          "Plan1D reads only that it is there (segments[:-1], `if segments`) and solves the brake from the state "
          "it reaches"),
+    ],
+    "collision": [
+        ("CollisionDetector.__init__", "self._contact = False", "", _CONTACT_HINT),
+        ("CollisionDetector.clear_contacts", "self._contact = False", "", _CONTACT_HINT),
+        ("CollisionDetector.update_*", 'casting="unsafe")', "", "numpy casts the comparison's booleans into the "
+         "float flags under its default casting too (bool to float64 is safe)"),
+        ("_thresholds", "arr = np.array(values, dtype=float)", "", "text is refused before (a string, or a list "
+         "or tuple holding one), and numbers give the same float array either way"),
     ],
     "kinematics": [
         ("PandaKinematics._bounded_step", "dq[free] = 0.0", "", "dq[free] is replaced by the reduced solve "

@@ -117,3 +117,108 @@ def test_set_behavior_type_checked():
     d = CollisionDetector()
     with pytest.raises(TypeError):
         d.set_behavior({"upper": 1})
+
+
+# ---------------------------------------------------------------------------------------------
+# Mutation survivors of 2026-12-25 (docs/MUTATION.md, collision): each test below fails on the
+# bug it names.
+# ---------------------------------------------------------------------------------------------
+
+
+def test_bad_threshold_messages_name_the_field_word_for_word():
+    with pytest.raises(ValueError, match=r"^upper_force_thresholds_nominal must have 6 elements, got shape \(5,\)$"):
+        CollisionBehavior(upper_force_thresholds_nominal=[30.0] * 5)
+    with pytest.raises(ValueError, match=r"^lower_torque_thresholds_nominal must be 7 numbers, got \['a', 'a'"):
+        CollisionBehavior(lower_torque_thresholds_nominal=["a"] * 7)
+
+
+def test_thresholds_of_zero_and_below_one_are_valid():
+    b = CollisionBehavior.from_nominal([0.0] * 7, [0.5] * 7, [0.0] * 6, [0.25] * 6)
+    assert b.lower_torque_thresholds_nominal.tolist() == [0.0] * 7
+    assert b.upper_force_thresholds_acceleration.tolist() == [0.25] * 6
+
+
+def test_a_detector_without_behavior_uses_the_defaults():
+    d = CollisionDetector()
+    tau = np.zeros(7)
+    tau[0] = 19.0  # below the default 20 Nm of joint 1
+    assert d.update_joint(tau, accelerating=False, in_motion=True) == []
+    tau[0] = 21.0
+    (c,) = d.update_joint(tau, accelerating=False, in_motion=True)
+    assert c.threshold == 20.0
+
+
+def test_exactly_the_upper_threshold_is_contact_not_collision():
+    d = CollisionDetector(behavior())
+    tau = np.zeros(7)
+    tau[2] = 10.0  # the nominal upper threshold, not beyond it
+    assert d.update_joint(tau, accelerating=False, in_motion=True) == []
+    assert d.joint_contact[2] == 1.0 and d.joint_collision[2] == 0.0
+    w = np.zeros(6)
+    w[5] = -10.0
+    assert d.update_cartesian(w, accelerating=False, in_motion=True) == []
+    assert d.cartesian_contact[5] == 1.0 and d.cartesian_collision[5] == 0.0
+
+
+def test_cartesian_collisions_in_both_phases_and_their_messages():
+    d = CollisionDetector(behavior())  # nominal upper 10, acceleration upper 20
+    w = np.zeros(6)
+    w[1], w[4] = 15.0, -12.0
+    assert d.update_cartesian(w, accelerating=True, in_motion=True) == []  # below 20: contact only
+    force, torque = d.update_cartesian(w, accelerating=False, in_motion=True)
+    assert (force.kind, force.index, force.name, force.phase) == ("cartesian", 1, "y", "nominal")
+    assert force.message() == ("external force along y 15 N exceeds the collision threshold 10 N (nominal phase) "
+                               "(cartesian_reflex)")
+    assert torque.message() == ("external torque along P -12 Nm exceeds the collision threshold 10 Nm (nominal "
+                                "phase) (cartesian_reflex)")
+    w[1] = 25.0
+    (c,) = d.update_cartesian(w, accelerating=True, in_motion=True)
+    assert c.phase == "acceleration" and c.threshold == 20.0 and "(acceleration phase)" in c.message()
+    tau = np.zeros(7)
+    tau[6] = 25.0
+    (j,) = d.update_joint(tau, accelerating=True, in_motion=True)
+    assert j.phase == "acceleration" and j.message().startswith("panda_joint7: external torque 25 Nm exceeds")
+
+
+def test_no_cartesian_collision_without_motion():
+    d = CollisionDetector(behavior())
+    w = np.full(6, 50.0)
+    assert d.update_cartesian(w, accelerating=False, in_motion=False) == []
+    assert d.cartesian_contact.tolist() == [1.0] * 6 and d.cartesian_collision.tolist() == [0.0] * 6
+
+
+def test_clear_contacts_after_a_joint_contact_alone():
+    d = CollisionDetector(behavior())
+    tau = np.zeros(7)
+    tau[1] = 7.0
+    d.update_joint(tau, accelerating=False, in_motion=True)
+    assert d.joint_contact[1] == 1.0
+    d.clear_contacts()
+    assert d.joint_contact.tolist() == [0.0] * 7
+
+
+def test_reset_clears_the_latched_collisions_to_zero():
+    d = CollisionDetector(behavior())
+    tau = np.zeros(7)
+    tau[4] = 30.0
+    w = np.zeros(6)
+    w[0] = 30.0
+    assert d.update_joint(tau, False, True) and d.update_cartesian(w, False, True)
+    d.reset()
+    assert d.joint_collision.tolist() == [0.0] * 7 and d.cartesian_collision.tolist() == [0.0] * 6
+
+
+def test_set_behavior_takes_effect_and_refuses_others_by_name():
+    d = CollisionDetector(behavior())
+    d.set_behavior(CollisionBehavior.from_nominal([1.0] * 7, [2.0] * 7, [1.0] * 6, [2.0] * 6))
+    tau = np.zeros(7)
+    tau[0] = 3.0
+    (c,) = d.update_joint(tau, accelerating=False, in_motion=True)
+    assert c.threshold == 2.0
+    with pytest.raises(TypeError, match=r"^need a CollisionBehavior, got dict$"):
+        d.set_behavior({})
+
+
+def test_thresholds_given_as_text_are_refused_even_inside_a_list():
+    with pytest.raises(ValueError, match=r"^upper_torque_thresholds_nominal must be 7 numbers, got \['20', "):
+        CollisionBehavior(upper_torque_thresholds_nominal=["20"] * 7)

@@ -883,3 +883,18 @@ def test_ik_with_restarts_counts_every_attempts_iterations_and_stops_at_one_solu
     assert r.iterations > 10  # more than the last attempt's
     assert len(r.solutions) == 1  # max_solutions defaults to 1
     assert r.message.startswith(f"solved after {r.attempts} attempt(s), {r.iterations} iterations")
+
+
+def test_ik_method_defaults_the_hand_a_50_ms_budget_and_200_restarts():
+    # The method's own defaults (the module function passes its frame explicitly).  Tolerances no
+    # float can meet: never solved, so the search runs until its budget or its restarts end.
+    q_goal = np.asarray(START_POSE) + np.array([0.2, -0.1, 0.1, 0.15, -0.1, 0.1, 0.2])
+    T = K.pose("panda_hand", q_goal)
+    r = K.PANDA.solve_ik(T)
+    assert r.success
+    np.testing.assert_allclose(K.pose("panda_hand", r.q), T, atol=1e-4)
+    never = dict(position_tolerance=1e-300, orientation_tolerance=1e-300)
+    r = K.PANDA.solve_ik(T, **never)
+    assert r.code == K.IKCode.TIMED_OUT and r.solve_time < 0.5  # 0.05 s budget (and the machine's lag)
+    r = K.PANDA.solve_ik(T, timeout=None, max_iterations=2, **never)
+    assert r.code == K.IKCode.NO_SOLUTION and r.attempts == 201  # the seed's descent and 200 restarts

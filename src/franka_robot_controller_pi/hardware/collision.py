@@ -41,7 +41,8 @@ DEFAULT_FORCE_THRESHOLDS = (20.0, 20.0, 20.0, 25.0, 25.0, 25.0)
 
 
 def _thresholds(values, n: int, name: str) -> np.ndarray:
-    if isinstance(values, (str, bytes)):
+    if isinstance(values, (str, bytes)) or (isinstance(values, (list, tuple))
+                                            and any(isinstance(v, (str, bytes)) for v in values)):
         raise ValueError(f"{name} must be {n} numbers, got {values!r}")
     try:
         arr = np.array(values, dtype=float)
