@@ -120,9 +120,9 @@ MODULES = {
     # the new interfaces' and controllers' core (issues 4, 7, 8): Cartesian command processing, the collision
     # reflex and the joint trajectory's parsing, checks and tolerances
     "fci_cartesian": Module(
-        "hardware/fci_cartesian.py", ("test_fci_cartesian.py", "test_cartesian_interfaces.py"),
+        "hardware/fci_cartesian.py", ("test_fci_cartesian.py",),
         note="libfranka's Cartesian rate limiter and checks as the simulated FCI applies them, against their own "
-        "tests and those of the Cartesian interfaces of the simulated hardware"),
+        "tests (test_cartesian_interfaces.py, which runs the PyBullet arm, made a run ~80 min at 2 jobs)"),
     "collision": Module(
         "hardware/collision.py", ("test_collision.py",),
         note="contact and collision thresholds and the collision reflex's decision"),
