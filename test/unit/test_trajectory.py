@@ -396,3 +396,43 @@ def test_pid_integral_is_clamped_and_off_with_zero_clamp():
     for _ in range(100):
         out = no_clamp.compute(e, de, 1e-3)
     np.testing.assert_allclose(out, 1.0)
+
+
+# -- stops from any state (mutation survivors of 2026-12-25: the search of the stop's duration) ------
+
+def _stop_profile(stop, t0):
+    taus = np.arange(t0, stop.end_time + 1e-3, 1e-3)  # what the joints are sent, every millisecond
+    states = [stop.state_at(t) for t in taus]
+    vel, acc = np.array([s[1] for s in states]), np.array([s[2] for s in states])
+    return vel, acc, np.diff(acc, axis=0) / 1e-3
+
+
+@pytest.mark.parametrize("v_scale, a_scale", [(0.9, 0.0), (0.5, 0.8), (0.5, -0.8), (0.9, 0.3), (0.0, 0.5),
+                                              (0.2, 0.9)])
+def test_a_stop_from_any_state_keeps_the_limits_and_rests_soon(v_scale, a_scale):
+    # Accelerating the way it moves (0.5 dq_max, +0.8 ddq_max) the stop used to search only durations
+    # above 2|v|/ddq_max, all too long (the acceleration runs on): it returned a 13458 s "stop" 4474
+    # times over dq_max.
+    amax, vmax, jmax = (np.array(x) for x in (FCI_LIMITS.ddq_max, FCI_LIMITS.dq_max, FCI_LIMITS.dddq_max))
+    signs = np.array([1, -1, 1, -1, 1, -1, 1])
+    v, a = vmax * v_scale * signs, amax * a_scale * signs
+    stop = tr.stop_trajectory(3.0, (START_POSE, v, a))
+    T = stop.end_time - 3.0
+    # no longer than braking at ddq_max / 2, or than 2 sqrt(|a| / ddq_max) for the acceleration
+    assert 0.0 < T <= max(2.0 * float(np.max(np.abs(v) / amax)), 2.0 * float(np.max(np.sqrt(np.abs(a) / amax))), 0.05)
+    vel, acc, jerk = _stop_profile(stop, 3.0)
+    assert np.all(np.abs(acc) <= amax * (1 + 1e-6))
+    assert np.all(np.abs(vel) <= np.maximum(vmax, np.abs(v)) * (1 + 1e-6))
+    assert np.all(np.abs(jerk) <= jmax * 1.05)  # per sampling period, as the FCI differentiates
+    rest = stop.state_at(stop.end_time + 0.5)
+    assert not rest[1].any() and not rest[2].any()
+    np.testing.assert_allclose(rest[0], stop.final, atol=0)
+
+
+def test_a_stop_takes_at_least_its_minimum_duration_and_a_stop_at_rest_holds_where_it_is():
+    v = np.full(7, 0.2)
+    stop = tr.stop_trajectory(1.0, (START_POSE, v, np.zeros(7)), min_duration=0.8)
+    assert stop.end_time - 1.0 >= 0.8
+    at_rest = tr.stop_trajectory(1.0, (START_POSE, np.zeros(7), np.zeros(7)))
+    assert at_rest.is_hold()
+    np.testing.assert_array_equal(at_rest.final, np.asarray(START_POSE, dtype=float))

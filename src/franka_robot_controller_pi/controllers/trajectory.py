@@ -66,6 +66,8 @@ ERROR_CODE_NAMES = {
 LINEAR, CUBIC, QUINTIC, HOLD = "linear", "cubic", "quintic", "hold"
 #: Sampling period of the validation (s): the control period, what the joints will be sent.
 CHECK_PERIOD = 1e-3
+#: Durations a stop tries, each 10 % longer: from |v|/ddq_max to ~1.1^120 = 9e4 times that.
+STOP_SEARCH_STEPS = 120
 #: Relative slack of the limit checks (floating point only).
 _REL_EPS = 1e-9
 #: Longest trajectory accepted (s from now); a bound on the validation's work.
@@ -237,26 +239,40 @@ def hold_trajectory(t: float, position) -> Trajectory:
 
 
 def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, min_duration: float = 0.0) -> Trajectory:
-    """From ``state = (p, v, a)`` at t to rest, smoothly (quintic to p + v T / 2), within ddq_max
-    and dq_max, taking at least ``min_duration`` (stop_trajectory_duration); then hold.
+    """From ``state = (p, v, a)`` at t to rest, smoothly (quintic to p + v T / 2), within ddq_max,
+    dddq_max (per sample period) and dq_max (or |v| where it is faster), taking at least ``min_duration``
+    (stop_trajectory_duration); then hold.
 
-    At rest already (|v|, |a| tiny): hold at p at once.
+    The duration is the shortest that keeps those limits, searched upward from |v|/ddq_max (no
+    stop is shorter) in steps of 10 %: the feasible durations form a window (too short brakes too
+    hard; too long lets the initial acceleration run on, as the end is p + v T / 2), which starts
+    below 2|v|/ddq_max when the joint is accelerating.  Where no duration from ``min_duration``
+    on keeps the limits (a long minimum with a hard initial acceleration), the least violating
+    one of the search is taken.  At rest already (|v|, |a| tiny): hold at p at once.
     """
     p, v, a = (np.asarray(x, dtype=float) for x in state)
     if np.max(np.abs(v)) < 1e-9 and np.max(np.abs(a)) < 1e-9:
         return Trajectory([hold_segment(t, p)], final=p)
     amax = np.asarray(limits.ddq_max, dtype=float)
-    vmax = np.asarray(limits.dq_max, dtype=float)
-    T = max(min_duration, 2.0 * float(np.max(np.abs(v) / amax)), float(np.max(np.sqrt(np.abs(a) / amax))) * 2.0, 1e-3)
+    vcap = np.maximum(np.asarray(limits.dq_max, dtype=float), np.abs(v))
+    jmax = np.asarray(limits.dddq_max, dtype=float)
+    T = max(min_duration, float(np.max(np.abs(v) / amax)), 1e-3)
     zero = np.zeros_like(p)
-    for _ in range(40):
+    best = None  # (worst ratio to its limit, T, seg, end)
+    for _ in range(STOP_SEARCH_STEPS):
         end = p + v * (0.5 * T)
         seg = make_segment(t, (p, v, a), t + T, (end, zero, zero), QUINTIC)
         taus = np.linspace(0.0, T, max(3, int(T / CHECK_PERIOD) + 2))
         _, vs, acc = seg.sample_many(taus)
-        if np.all(np.abs(acc) <= amax) and np.all(np.abs(vs) <= np.maximum(vmax, np.abs(v))):
+        jerk = np.diff(acc, axis=0) / (taus[1] - taus[0])  # the mean jerk of each sample period
+        worst = max(float(np.max(np.abs(acc) / amax)), float(np.max(np.abs(vs) / vcap)),
+                    float(np.max(np.abs(jerk) / jmax)))
+        if best is None or worst < best[0]:
+            best = (worst, T, seg, end)
+        if worst <= 1.0:
             break
-        T *= 1.25
+        T *= 1.1
+    _, T, seg, end = best
     return Trajectory([seg, hold_segment(t + T, end)], final=end)
 
 
