@@ -359,6 +359,9 @@ EQUIVALENT: dict = {
     "collision": [
         ("CollisionDetector.__init__", "self._contact = False", "", _CONTACT_HINT),
         ("CollisionDetector.clear_contacts", "self._contact = False", "", _CONTACT_HINT),
+        ("CollisionDetector.update_*", "if not in_motion or not (a > hi).any():", "not (a >= hi).any():", "the "
+         "guard only skips work: _collisions reports only values beyond (>) the threshold, so a value exactly on "
+         "it gives no collision either way"),
         ("CollisionDetector.update_*", 'casting="unsafe")', "", "numpy casts the comparison's booleans into the "
          "float flags under its default casting too (bool to float64 is safe)"),
         ("_thresholds", "arr = np.array(values, dtype=float)", "", "text is refused before (a string, or a list "

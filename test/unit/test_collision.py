@@ -222,3 +222,22 @@ def test_set_behavior_takes_effect_and_refuses_others_by_name():
 def test_thresholds_given_as_text_are_refused_even_inside_a_list():
     with pytest.raises(ValueError, match=r"^upper_torque_thresholds_nominal must be 7 numbers, got \['20', "):
         CollisionBehavior(upper_torque_thresholds_nominal=["20"] * 7)
+
+
+def test_the_first_torque_axis_is_named_a_torque_and_only_axes_beyond_the_threshold_collide():
+    d = CollisionDetector(behavior())
+    w = np.zeros(6)
+    w[3], w[2] = 12.0, 10.0  # R beyond the nominal 10; z exactly on it
+    (c,) = d.update_cartesian(w, accelerating=False, in_motion=True)
+    assert c.name == "R"
+    assert c.message().startswith("external torque along R 12 Nm exceeds the collision threshold 10 Nm")
+    assert d.cartesian_collision.tolist() == [0, 0, 0, 1, 0, 0]
+    tau = np.zeros(7)
+    tau[0], tau[1] = 10.0, 11.0
+    (j,) = d.update_joint(tau, accelerating=False, in_motion=True)
+    assert j.index == 1 and d.joint_collision.tolist() == [0, 1, 0, 0, 0, 0, 0]
+
+
+def test_thresholds_that_are_not_numbers_are_named():
+    with pytest.raises(ValueError, match=r"^lower_force_thresholds_acceleration must be 6 numbers, got \[\{\}"):
+        CollisionBehavior(lower_force_thresholds_acceleration=[{}] * 6)
