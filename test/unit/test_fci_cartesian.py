@@ -282,3 +282,104 @@ def test_rate_limiter_never_turns_the_acceleration_into_a_jerk_over_the_limit(se
     its limit or the braking bound) turned it as well, and the jerk that implied reached 13541 >
     12500 rad/s^3 (cartesian_motion_generator_acceleration_discontinuity) with rate limiting on."""
     test_rate_limited_processor_never_violates.hypothesis.inner_test(seed)
+
+
+# ---------------------------------------------------------------------------------------------
+# Mutation survivors of 2026-12-25 (docs/MUTATION.md, fci_cartesian): the elbow's processing
+# ---------------------------------------------------------------------------------------------
+
+
+def _elbow_run(step, start=0.0, **kw):
+    """One pose cycle (the pose held) commanding the elbow ``step`` from ``start`` at rest."""
+    p = fc.CartesianCommandProcessor(**kw)
+    T = np.eye(4)
+    T[:3, 3] = [0.3, 0.0, 0.5]
+    p.reset(T, (start, -1.0))
+    p.process_pose(T, (start + step, -1.0))
+    return p
+
+
+def _quantities(p):
+    return [(v.part, v.quantity, v.value, v.limit, v.flag) for v in p.last_violations]
+
+
+@pytest.mark.parametrize("step, expected", [
+    (8e-6, [("jerk", 8000.0)]),                                   # v 8e-3, a 8: only the jerk
+    (5e-5, [("acceleration", 50.0), ("jerk", 50000.0)]),          # v 0.05
+    (5e-3, [("velocity", 5.0), ("acceleration", 5000.0), ("jerk", 5e6)]),
+    (-5e-3, [("velocity", 5.0), ("acceleration", 5000.0), ("jerk", 5e6)]),
+])
+def test_elbow_steps_report_each_violated_derivative_with_its_value_and_limit(step, expected):
+    p = _elbow_run(step, rate_limiting=False, cutoff_frequency=1000.0)
+    limits = dict(zip(("velocity", "acceleration", "jerk"), LIM.elbow))
+    got = _quantities(p)
+    assert [(q, pytest.approx(v, rel=1e-6)) for _, q, v, _, _ in got] == expected
+    assert all(part == "elbow" and flag == fc.FLAG_ELBOW_LIMIT and lim == limits[q] for part, q, _, lim, flag in got)
+    assert p.elbow[0] == 0.0 and p.delbow[0] == 0.0  # not committed
+    if step == 8e-6:
+        assert p.last_violations[0].message() == (
+            f"commanded elbow jerk 8000 rad/s^3 exceeds limit {LIM.elbow[2]:.6g} rad/s^3 ({fc.FLAG_ELBOW_LIMIT})")
+
+
+def test_an_elbow_step_within_every_limit_is_committed_with_its_derivatives():
+    p = _elbow_run(4e-6, rate_limiting=False, cutoff_frequency=1000.0)  # v 4e-3, a 4, jerk 4000
+    assert p.last_violations == []
+    assert p.elbow[0] == 4e-6 and p.elbow[1] == -1.0
+    assert p.delbow[0] == pytest.approx(4e-3, rel=1e-9) and p.ddelbow[0] == pytest.approx(4.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("start, step, bound", [(2.8973 - 2e-6, 4e-6, 2.8973), (-2.8973 + 2e-6, -4e-6, -2.8973)])
+def test_an_elbow_beyond_joint_3s_range_is_refused_naming_the_bound(start, step, bound):
+    p = _elbow_run(step, start=start, rate_limiting=False, cutoff_frequency=1000.0)
+    (v,) = p.last_violations
+    assert (v.part, v.quantity, v.limit, v.flag) == ("elbow", "position", bound, fc.FLAG_ELBOW_LIMIT)
+    assert v.value == pytest.approx(start + step, abs=1e-12)
+    text = f"commanded elbow {start + step:.6g} rad outside joint 3's range [-2.8973, 2.8973] rad"
+    assert v.message().startswith(text)
+    assert p.elbow[0] == start
+
+
+def test_the_elbow_is_filtered_like_the_joints():
+    k = fci.filter_gain(DT, fci.DEFAULT_CUTOFF_FREQUENCY)
+    assert k < 1.0
+    p = _elbow_run(4e-6, rate_limiting=False)
+    assert p.last_violations == []
+    assert p.elbow[0] == pytest.approx(k * 4e-6, rel=1e-12)
+
+
+def test_a_rate_limited_elbow_step_keeps_acceleration_and_jerk_in_the_effective_limits():
+    p, T = processor(cutoff_frequency=1000.0)
+    prev_acc = 0.0
+    for _ in range(400):
+        p.process_pose(T, (0.5, -1.0))
+        assert p.last_violations == []
+        assert abs(p.delbow[0]) <= EFF.elbow[0] * (1 + 1e-9)
+        assert abs(p.ddelbow[0]) <= EFF.elbow[1] * (1 + 1e-9)
+        assert abs(p.ddelbow[0] - prev_acc) / DT <= EFF.elbow[2] * (1 + 1e-6)
+        prev_acc = p.ddelbow[0]
+    assert p.elbow[0] > 0.1  # it moves toward the command
+
+
+@pytest.mark.parametrize("first", [True, False])
+def test_an_elbow_sign_that_is_not_joint_4s_is_refused_at_the_start_and_during_the_motion(first):
+    p, T = processor(rate_limiting=False, cutoff_frequency=1000.0)
+    if not first:
+        p.process_pose(T, (0.0, -1.0))
+        assert p.last_violations == []
+    for sign in (0.5, 1.0):
+        p.process_pose(T, (0.0, sign))
+        (v,) = p.last_violations
+        assert v.flag == (fc.FLAG_START_ELBOW if first else fc.FLAG_ELBOW_SIGN)
+        assert v.message() == (f"commanded elbow sign {sign:g} differs from joint 4's sign -1 "
+                               f"{'at the start' if first else 'during the motion'} ({v.flag})")
+    assert p.elbow[1] == -1.0
+
+
+def test_a_malformed_elbow_is_refused_whole():
+    p, T = processor(rate_limiting=False, cutoff_frequency=1000.0)
+    for bad in ((0.1,), (0.1, -1.0, 0.0), (math.inf, -1.0)):
+        p.process_pose(T, bad)
+        (v,) = p.last_violations
+        assert (v.part, v.quantity, v.flag) == ("elbow", "non-finite", fc.FLAG_ELBOW_LIMIT)
+        assert v.message().startswith("commanded elbow [") and "is not 2 finite values" in v.message()
+    assert p.elbow[0] == 0.0
