@@ -383,3 +383,67 @@ def test_a_malformed_elbow_is_refused_whole():
         assert (v.part, v.quantity, v.flag) == ("elbow", "non-finite", fc.FLAG_ELBOW_LIMIT)
         assert v.message().startswith("commanded elbow [") and "is not 2 finite values" in v.message()
     assert p.elbow[0] == 0.0
+
+
+def test_invalid_frames_are_reported_field_by_field():
+    def only(T):
+        (v,) = fc.check_frame(T)
+        assert (v.part, v.quantity, v.flag) == ("frame", "invalid", fc.FLAG_INVALID_FRAME)
+        return v
+
+    T = np.eye(4)
+    T[:3, 3] = [0.3, 0.0, 0.5]
+    assert fc.check_frame(T) == [] and fc.check_frame(T.tolist()) == []
+    bad = T.copy()
+    bad[1, 3] = math.nan
+    v = only(bad)
+    assert math.isnan(v.value) and v.limit == 0.0
+    assert v.message() == f"commanded pose is not finite ({fc.FLAG_INVALID_FRAME})"
+    v = only(np.eye(3))
+    assert v.message() == f"commanded pose is not finite ({fc.FLAG_INVALID_FRAME})"  # not 4x4 either
+    bad = T.copy()
+    bad[3, 0] = 1e-6
+    v = only(bad)
+    assert (v.value, v.limit) == (0.0, 0.0)
+    assert v.message() == (f"commanded pose's last row is [1e-06, 0.0, 0.0, 1.0], must be [0, 0, 0, 1] "
+                           f"({fc.FLAG_INVALID_FRAME})")
+    bad = T.copy()
+    bad[:3, :3] *= 1.001
+    v = only(bad)
+    assert v.value == pytest.approx(1.001**2 - 1.0, rel=1e-9) and v.limit == 1e-6
+    assert v.message() == (f"commanded pose's rotation is not orthonormal (max |R^T R - I| = 0.002) "
+                           f"({fc.FLAG_INVALID_FRAME})")
+    mirror = T.copy()
+    mirror[:3, 0] *= -1.0
+    v = only(mirror)
+    assert v.value == pytest.approx(-1.0) and v.limit == 1.0
+    assert v.message() == (f"commanded pose's rotation is a reflection (det = -1), not a rotation "
+                           f"({fc.FLAG_INVALID_FRAME})")
+
+
+def test_no_elbow_keeps_it_and_a_positive_elbow_sign_is_accepted():
+    p = fc.CartesianCommandProcessor(rate_limiting=False, cutoff_frequency=1000.0)
+    T = np.eye(4)
+    T[:3, 3] = [0.3, 0.0, 0.5]
+    p.reset(T, (0.3, 1.0))
+    p.process_pose(T)  # no elbow given: it stays
+    assert p.last_violations == [] and p.elbow.tolist() == [0.3, 1.0]
+    p.process_pose(T, (0.3 + 4e-6, 1.0))
+    assert p.last_violations == [] and p.elbow[0] == 0.3 + 4e-6 and p.elbow[1] == 1.0
+
+
+def test_the_elbow_filter_works_from_where_the_elbow_is():
+    k = fci.filter_gain(DT, fci.DEFAULT_CUTOFF_FREQUENCY)
+    p = _elbow_run(4e-6, start=0.3, rate_limiting=False)
+    assert p.last_violations == []
+    assert p.elbow[0] == pytest.approx(0.3 + k * 4e-6, rel=1e-12)
+
+
+def test_elbow_sign_and_malformed_violations_field_by_field():
+    p, T = processor(rate_limiting=False, cutoff_frequency=1000.0)
+    p.process_pose(T, (0.0, 1.0))
+    (v,) = p.last_violations
+    assert (v.part, v.quantity, v.value, v.limit) == ("elbow", "sign", 1.0, -1.0)
+    p.process_pose(T, (math.nan, -1.0))
+    (v,) = p.last_violations
+    assert (v.part, v.quantity, v.limit) == ("elbow", "non-finite", 0.0) and math.isnan(v.value)

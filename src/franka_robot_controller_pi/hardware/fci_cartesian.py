@@ -284,9 +284,13 @@ def check_frame(T) -> list:
                                    f"commanded pose's last row is {T[3].tolist()}, must be [0, 0, 0, 1]")]
     R = T[:3, :3]
     err = float(np.max(np.abs(R.T @ R - np.eye(3))))
-    if err > 1e-6 or np.linalg.det(R) <= 0.0:
+    if err > 1e-6:
         return [CartesianViolation("frame", "invalid", err, 1e-6, FLAG_INVALID_FRAME,
                                    f"commanded pose's rotation is not orthonormal (max |R^T R - I| = {err:.3g})")]
+    det = float(np.linalg.det(R))
+    if det <= 0.0:
+        return [CartesianViolation("frame", "invalid", det, 1.0, FLAG_INVALID_FRAME,
+                                   f"commanded pose's rotation is a reflection (det = {det:.3g}), not a rotation")]
     return []
 
 
