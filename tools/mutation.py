@@ -356,6 +356,27 @@ EQUIVALENT: dict = {
          "Plan1D reads only that it is there (segments[:-1], `if segments`) and solves the brake from the state "
          "it reaches"),
     ],
+    "fci_cartesian": [
+        ("CartesianCommandProcessor.reset", "self._jerk = np.zeros(6)", "", "_jerk is only stored (the jerk is "
+         "recomputed from the accelerations each cycle)"),
+        ("CartesianCommandProcessor.reset", "np.zeros(2)", "np.zeros(3)", "only entry 0 of delbow / ddelbow is "
+         "read and written"),
+        ("CartesianCommandProcessor.*", "dtype=float", "dtype=None", _FLOAT_ARGS),
+        ("CartesianCommandProcessor.*", "dtype=float", ", )", _FLOAT_ARGS),
+        ("check_frame", "T = np.asarray(T, dtype=float)", "", _FLOAT_ARGS),
+        ("CartesianCommandProcessor._commit", "self._first = False", "self._first = None", "None is false where "
+         "_first is tested"),
+        ("CartesianCommandProcessor._elbow_sample", "if self._k != 1.0:", "if self._k != 2.0:", "the filter with "
+         "k = 1 gives last + 1 * (cmd - last), the command itself for any command the checks can pass (see fci)"),
+        ("CartesianCommandProcessor.process_velocity", "if self._k != 1.0:", "if self._k != 2.0:", "the filter with "
+         "k = 1 gives last + 1 * (cmd - last), the command itself for any command the checks can pass (see fci)"),
+        ("check_cartesian_command", "nv[0] <= lt[0]", "nv[0] < lt[0]", _FAST_PATH),
+        ("check_cartesian_command", "na[0] <= lt[1]", "na[0] < lt[1]", _FAST_PATH),
+        ("check_cartesian_command", "nj[0] <= lt[2]", "nj[0] < lt[2]", _FAST_PATH),
+        ("check_cartesian_command", "nv[1] <= lr[0]", "nv[1] < lr[0]", _FAST_PATH),
+        ("check_cartesian_command", "na[1] <= lr[1]", "na[1] < lr[1]", _FAST_PATH),
+        ("check_cartesian_command", "nj[1] <= lr[2]", "nj[1] < lr[2]", _FAST_PATH),
+    ],
     "collision": [
         ("CollisionDetector.__init__", "self._contact = False", "", _CONTACT_HINT),
         ("CollisionDetector.clear_contacts", "self._contact = False", "", _CONTACT_HINT),

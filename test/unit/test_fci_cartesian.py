@@ -447,3 +447,84 @@ def test_elbow_sign_and_malformed_violations_field_by_field():
     p.process_pose(T, (math.nan, -1.0))
     (v,) = p.last_violations
     assert (v.part, v.quantity, v.limit) == ("elbow", "non-finite", 0.0) and math.isnan(v.value)
+
+
+def _fields(violations):
+    return [(v.part, v.quantity, v.flag) for v in violations]
+
+
+def test_a_new_processor_is_at_rest_at_the_identity_with_no_violations():
+    p = fc.CartesianCommandProcessor()
+    assert p.last_violations == [] and p.consecutive_lost == 0
+    np.testing.assert_array_equal(p.pose, np.eye(4))
+    assert p.elbow.tolist() == [0.0, 1.0] and p.twist.tolist() == [0.0] * 6
+    p.reset(p.pose, (0.2, -1.0))
+    assert p.last_violations == [] and p.consecutive_lost == 0 and p.elbow.tolist() == [0.2, -1.0]
+
+
+@pytest.mark.parametrize("v, a, expected", [
+    ((0, 0, 0, 3.0, 0, 0), (0,) * 6, [("rotation", "velocity", fc.FLAG_VELOCITY)]),
+    ((0,) * 6, (20.0, 0, 0, 0, 0, 0), [("translation", "acceleration", fc.FLAG_ACCELERATION)]),
+    ((0,) * 6, (0, 0, 0, 0, 30.0, 0), [("rotation", "acceleration", fc.FLAG_ACCELERATION)]),
+    ((2.5, 0, 0, 0, 0, 0), (0,) * 6, [("translation", "velocity", fc.FLAG_VELOCITY)]),
+])
+def test_each_cartesian_limit_is_checked_on_its_own(v, a, expected):
+    got = fc.check_cartesian_command(np.array(v, float), np.array(a, float), np.zeros(6), LIM)
+    assert _fields(got) == expected
+    (x,) = got
+    assert x.limit == dict(translation=LIM.translation, rotation=LIM.rotation)[x.part][
+        ("velocity", "acceleration", "jerk").index(x.quantity)]
+
+
+def test_cartesian_jerk_is_the_change_of_acceleration_per_second():
+    # rate limiting off: a twist step from rest of 8e-3 m/s is v 8e-3, a 8 m/s^2 (within 13), jerk 8000 (> 6500)
+    p, T = processor(rate_limiting=False, cutoff_frequency=1000.0)
+    p.process_velocity([8e-3, 0, 0, 0, 0, 0])
+    (x,) = p.last_violations
+    assert (x.part, x.quantity, x.flag) == ("translation", "jerk", fc.FLAG_JERK)
+    assert x.value == pytest.approx(8000.0, rel=1e-9) and x.limit == 6500.0
+    assert x.message() == f"commanded translational jerk 8000 m/s^3 exceeds limit 6500 m/s^3 ({fc.FLAG_JERK})"
+    p.process_velocity([4e-3, 0, 0, 0, 0, 0])  # jerk 4000: accepted
+    assert p.last_violations == [] and p.twist[0] == 4e-3
+
+
+def test_a_malformed_twist_is_refused_field_by_field():
+    p, T = processor()
+    for bad in ([0.1] * 5, [0.0] * 5 + [math.nan]):
+        p.process_velocity(bad)
+        (x,) = p.last_violations
+        assert (x.part, x.quantity, x.limit, x.flag) == ("translation", "non-finite", 0.0, fc.FLAG_VELOCITY)
+        assert math.isnan(x.value)
+        assert x.message() == f"commanded twist {list(bad)} is not 6 finite values ({fc.FLAG_VELOCITY})"
+    np.testing.assert_array_equal(p.pose, T)
+
+
+def test_a_twist_is_filtered_from_the_current_twist():
+    k = fci.filter_gain(DT, fci.DEFAULT_CUTOFF_FREQUENCY)
+    p, T = processor(rate_limiting=False, cutoff_frequency=1000.0)
+    p.process_velocity([4e-3, 0, 0, 0, 0, 0])
+    q = fc.CartesianCommandProcessor(rate_limiting=False)
+    q.reset(T, (0.0, -1.0))
+    q.twist = p.twist.copy()
+    q.acceleration = p.acceleration.copy()
+    q._first = False  # noqa: SLF001 - continue the motion
+    q.process_velocity([4e-3 + 4e-6, 0, 0, 0, 0, 0])
+    assert q.last_violations == []
+    assert q.twist[0] == pytest.approx(4e-3 + k * 4e-6, rel=1e-12)
+
+
+@pytest.mark.parametrize("jump, part", [((0.003, 0.0), "translation"), ((0.0, 0.004), "rotation")])
+def test_a_first_pose_too_far_from_the_start_is_refused_with_the_distances(jump, part):
+    # one cycle allows 2 mm (2 m/s) and 2.5 mrad (2.5 rad/s)
+    p, T = processor(rate_limiting=False, cutoff_frequency=1000.0)
+    T2 = T.copy()
+    T2[0, 3] += jump[0]
+    T2[:3, :3] = fc.rotation_exp(np.array([0.0, 0.0, jump[1]])) @ T[:3, :3]
+    p.process_pose(T2)
+    (x,) = p.last_violations
+    assert (x.part, x.quantity, x.flag) == ("start", "position", fc.FLAG_START_POSE)
+    assert x.value == pytest.approx(jump[0], abs=1e-12) and x.limit == pytest.approx(2e-3, rel=1e-12)
+    assert x.message() == (f"first commanded pose is {jump[0] * 1e3:.4g} mm and {math.degrees(jump[1]):.4g} deg from "
+                           f"the start pose; at most 2 mm and {math.degrees(2.5e-3):.4g} deg in one cycle "
+                           f"({fc.FLAG_START_POSE})")
+    np.testing.assert_array_equal(p.pose, T)  # not committed
