@@ -436,3 +436,57 @@ def test_a_stop_takes_at_least_its_minimum_duration_and_a_stop_at_rest_holds_whe
     at_rest = tr.stop_trajectory(1.0, (START_POSE, np.zeros(7), np.zeros(7)))
     assert at_rest.is_hold()
     np.testing.assert_array_equal(at_rest.final, np.asarray(START_POSE, dtype=float))
+
+
+# -- parsing, word for word (mutation survivors of 2026-12-25) ----------------------------------------
+
+def _refusal(m):
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr.parse_trajectory(m, J)
+    return e.value.code, str(e.value)
+
+
+def test_an_empty_trajectory_parses_to_empty_arrays_of_the_controllers_shape():
+    for m in (msg([], names=["whatever"], stamp=2.5), NS(header=None, joint_names=[], points=[]), NS()):
+        wp = tr.parse_trajectory(m, J)
+        assert wp.empty and wp.times.shape == (0,)
+        assert wp.positions.shape == wp.velocities.shape == wp.accelerations.shape == (0, 7)
+        assert wp.has_vel.shape == wp.has_acc.shape == (0,) and wp.has_vel.dtype == wp.has_acc.dtype == bool
+    assert tr.parse_trajectory(msg([], stamp=2.5), J).stamp == 2.5
+    assert tr.parse_trajectory(NS(points=[]), J).stamp == 0.0
+
+
+@pytest.mark.parametrize("stamp", [-1.0, math.nan, math.inf])
+def test_a_bad_header_stamp_is_an_invalid_goal_naming_it(stamp):
+    code, text = _refusal(msg([point(1.0, START_POSE)], stamp=stamp))
+    assert code == tr.INVALID_GOAL and text == f"header.stamp must be >= 0 and finite, got {stamp!r}"
+
+
+def test_points_without_joint_names_name_the_missing_joints():
+    code, text = _refusal(NS(header=None, points=[point(1.0, START_POSE)]))
+    assert code == tr.INVALID_JOINTS and text.startswith(f"Joints on incoming goal don't match the controller "
+                                                         f"joints: missing {J}")
+
+
+@pytest.mark.parametrize("field, text", [
+    ("positions", "point 0: 6 positions for 7 joints"),
+    ("velocities", "point 0: 6 velocities for 7 joints (give one per joint, or none)"),
+    ("accelerations", "point 0: 6 accelerations for 7 joints (give one per joint, or none)"),
+])
+def test_a_wrong_number_of_values_is_named_word_for_word(field, text):
+    values = dict(positions=list(START_POSE), velocities=[0.0] * 7, accelerations=[0.0] * 7)
+    values[field] = values[field][:6]
+    pt = NS(time_from_start=dur(1.0), **values)
+    assert _refusal(msg([pt])) == (tr.INVALID_GOAL, text)
+
+
+def test_velocities_and_accelerations_given_are_flagged_per_point():
+    wp = tr.parse_trajectory(msg([point(1.0, START_POSE, [0.0] * 7, [0.0] * 7), point(2.0, offset(0.1))]), J)
+    assert wp.has_vel.dtype == bool and wp.has_vel.tolist() == [True, False]
+    assert wp.has_acc.dtype == bool and wp.has_acc.tolist() == [True, False]
+
+
+def test_times_not_strictly_increasing_are_named_word_for_word():
+    code, text = _refusal(msg([point(1.0, START_POSE), point(1.0, offset(0.1))]))
+    assert code == tr.INVALID_GOAL and text == ("Trajectory message contains waypoints that are not strictly "
+                                                "increasing in time: point 1 at 1 s is not after point 0 at 1 s")
