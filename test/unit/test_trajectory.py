@@ -407,7 +407,7 @@ def _stop_profile(stop, t0):
     return vel, acc, np.diff(acc, axis=0) / 1e-3
 
 
-@pytest.mark.parametrize("v_scale, a_scale", [(0.9, 0.0), (0.5, 0.8), (0.5, -0.8), (0.9, 0.3), (0.0, 0.5),
+@pytest.mark.parametrize("v_scale, a_scale", [(0.9, 0.0), (0.5, 0.8), (0.5, -0.8), (0.9, 0.3), (0.0, 0.5), (0.0, 0.9),
                                               (0.2, 0.9)])
 def test_a_stop_from_any_state_keeps_the_limits_and_rests_soon(v_scale, a_scale):
     # Accelerating the way it moves (0.5 dq_max, +0.8 ddq_max) the stop used to search only durations
