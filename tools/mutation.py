@@ -78,7 +78,11 @@ MODULES = {
         "control/controller_manager.py", ("test_controller_manager.py", "test_controllers.py")
     ),
     "claim_policy": Module("hardware/claim_policy.py", ("test_claim_policy.py",)),
-    "joint_command": Module("controllers/joint_command.py", ("test_joint_command.py", "test_controllers.py")),
+    "joint_command": Module(
+        "controllers/joint_command.py", ("test_joint_command.py", "test_controllers.py"),
+        # a test of the fuzz strategy itself (hypothesis.find of an accepted message): with the run's cap of 10
+        # examples per search it finds none
+        deselect=("test_joint_command.py::test_fuzz_generator_reaches_acceptance",)),
     "kinematics": Module(
         "panda/kinematics.py", ("test_kinematics.py",),
         deselect=("test_kinematics.py::test_ik_budget_is_honoured",
