@@ -294,6 +294,9 @@ def test_best_effort_does_what_it_can(rig, caplog):
         r = rig.switch(["state", "nope", "pos"], ["vel", "ghost"], BEST_EFFORT)
     assert r.ok, r.message
     assert "skipped" in r.message and "'nope'" in r.message and "'ghost'" in r.message
+    assert r.message.endswith("(skipped: cannot stop 'vel': it is initialized, not running; cannot stop 'ghost': "
+                              "it is not loaded; cannot start 'nope': it is not loaded; cannot start 'pos': it is "
+                              "already running)"), r.message
     assert rig.cm.running_names() == ["pos", "state"]
     assert rig.hw.switch_calls[-1] == (["state"], [])
     assert cm_errors(caplog) == []
