@@ -352,3 +352,56 @@ def test_a_number_too_large_for_a_float_is_named():
     with pytest.raises(CommandError) as info:
         parse_position_command(js([J[0]], [10**400], [0.1]))
     assert str(info.value) == f"position[0] is not a number: {10**400!r}"
+
+
+# -- causes and texts word for word (mutation survivors of 2026-12-25: the rejection log groups by cause) --
+
+J1 = ["panda_joint1"]
+
+
+@pytest.mark.parametrize("parse, fields, cause, text", [
+    (parse_position_command, dict(name=[], position=[]), "name empty",
+     "name is empty: a command must name the joints it moves"),
+    (parse_position_command, dict(name=[3], position=[0.0]), "name not a string", "name[0] is not a string: 3"),
+    (parse_position_command, dict(name=[""], position=[0.0]), "name empty", "name[0] is empty"),
+    (parse_position_command, dict(name=J1 * 2, position=[0.0, 0.0]), "joint named twice",
+     "joint 'panda_joint1' is named twice"),
+    (parse_position_command, dict(name=["elbow"], position=[0.0]), "unknown joint",
+     "unknown joint 'elbow' (name[0]); expected " + ", ".join(JOINT_NAMES)),
+    (parse_velocity_command, dict(name=J1, position=[1.0], velocity=[]), "velocity empty",
+     "velocity is empty: a velocity command needs a velocity per named joint"),
+    (parse_velocity_command, dict(name=J1, position=[1.0], velocity=[math.nan]), "velocity not finite",
+     "panda_joint1 velocity is nan"),
+    (parse_velocity_command, dict(name=["panda_joint2"], position=[1.0], velocity=[-5.0]), "velocity over its limit",
+     "panda_joint2 velocity -5 rad/s exceeds its limit 2.175"),
+    (parse_velocity_command, dict(name=J1, position=[1.0], velocity=[2.175 + 1e-7]), "velocity over its limit",
+     "panda_joint1 velocity 2.1750000999999997 rad/s exceeds its limit 2.175"),
+    (parse_velocity_command, dict(name=J1, position=[1.0], velocity=[-(2.175 + 1e-7)]), "velocity over its limit",
+     "panda_joint1 velocity -2.1750000999999997 rad/s exceeds its limit 2.175"),
+    (parse_velocity_command, dict(name=J1, position=[1.0], velocity=[1e-4]),
+     "velocity below the smallest useful speed",
+     "panda_joint1 velocity 0.0001 rad/s is below the smallest useful speed 0.001 rad/s (0 stops the joint)"),
+    (parse_velocity_command, dict(name=J1, position=[1.0], velocity=[-(0.001 - 1e-9)]),
+     "velocity below the smallest useful speed",
+     "panda_joint1 velocity -0.000999999 rad/s is below the smallest useful speed 0.001 rad/s (0 stops the joint)"),
+    (parse_velocity_command, dict(name=J1, position=[math.inf], velocity=[0.1]), "duration not finite",
+     "panda_joint1 duration is inf"),
+    (parse_velocity_command, dict(name=J1, position=[0.001 - 1e-10], velocity=[0.1]), "duration out of range",
+     "panda_joint1 duration 0.0009999999 s is not in [0.001, 300.0]"),
+    (parse_velocity_command, dict(name=J1, position=[300.0 + 1e-9], velocity=[0.1]), "duration out of range",
+     "panda_joint1 duration 300.000000001 s is not in [0.001, 300.0]"),
+    (parse_velocity_command, dict(name=J1 + ["panda_joint2"], position=[-1.0, 1.0], velocity=[0.1, 0.1]),
+     "duration out of range; negative duration: a position goal?",
+     "panda_joint1 duration -1 s is not in [0.001, 300.0]; position carries the duration here: is this a "
+     "position goal (for a position controller)?"),
+])
+def test_each_rejection_has_its_cause_and_text_word_for_word(parse, fields, cause, text):
+    with pytest.raises(CommandError) as e:
+        parse(JointState(**fields))
+    assert (e.value.cause, str(e.value)) == (cause, text)
+
+
+def test_velocity_commands_exactly_on_their_bounds_are_accepted():
+    for v, d in ((0.001, 0.001), (-0.001, 300.0), (2.175, 1.0), (-2.175, 300.0), (0.0, 0.001)):
+        goal = parse_velocity_command(JointState(name=J1, position=[d], velocity=[v]))
+        assert goal.velocities.tolist() == [v] and goal.durations.tolist() == [d]
