@@ -490,3 +490,15 @@ def test_times_not_strictly_increasing_are_named_word_for_word():
     code, text = _refusal(msg([point(1.0, START_POSE), point(1.0, offset(0.1))]))
     assert code == tr.INVALID_GOAL and text == ("Trajectory message contains waypoints that are not strictly "
                                                 "increasing in time: point 1 at 1 s is not after point 0 at 1 s")
+
+
+def test_a_stop_that_no_duration_makes_feasible_takes_its_minimum_after_a_few_tries(monkeypatch):
+    # A long minimum (2 s) from 0.9 dq_max at +0.3 ddq_max: every duration from 2 s on lets the
+    # acceleration run on past dq_max, more the longer.  The least violating, 2 s, is found in four
+    # tries (the search runs in the control loop: it took minutes when it tried all 120).
+    amax, vmax = np.array(FCI_LIMITS.ddq_max), np.array(FCI_LIMITS.dq_max)
+    calls = []
+    real = tr.make_segment
+    monkeypatch.setattr(tr, "make_segment", lambda *a: calls.append(a[2]) or real(*a))
+    stop = tr.stop_trajectory(0.0, (START_POSE, vmax * 0.9, amax * 0.3), min_duration=2.0)
+    assert stop.end_time == 2.0 and len(calls) == 4

@@ -248,7 +248,8 @@ def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, mi
     hard; too long lets the initial acceleration run on, as the end is p + v T / 2), which starts
     below 2|v|/ddq_max when the joint is accelerating.  Where no duration from ``min_duration``
     on keeps the limits (a long minimum with a hard initial acceleration), the least violating
-    one of the search is taken.  At rest already (|v|, |a| tiny): hold at p at once.
+    one of the search is taken; the search ends once the violation has grown three steps in a
+    row (it runs in the control loop when a goal is cancelled).  At rest already (|v|, |a| tiny): hold at p at once.
     """
     p, v, a = (np.asarray(x, dtype=float) for x in state)
     if np.max(np.abs(v)) < 1e-9 and np.max(np.abs(a)) < 1e-9:
@@ -259,6 +260,7 @@ def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, mi
     T = max(min_duration, float(np.max(np.abs(v) / amax)), 1e-3)
     zero = np.zeros_like(p)
     best = None  # (worst ratio to its limit, T, seg, end)
+    last, rising = math.inf, 0
     for _ in range(STOP_SEARCH_STEPS):
         end = p + v * (0.5 * T)
         seg = make_segment(t, (p, v, a), t + T, (end, zero, zero), QUINTIC)
@@ -271,6 +273,12 @@ def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, mi
             best = (worst, T, seg, end)
         if worst <= 1.0:
             break
+        # Past the feasible window (or above it from the start) the violation only grows with T:
+        # three rises in a row end the search (it runs in the control loop: a cancel's stop).
+        rising = rising + 1 if worst > last else 0
+        if rising >= 3:
+            break
+        last = worst
         T *= 1.1
     _, T, seg, end = best
     return Trajectory([seg, hold_segment(t + T, end)], final=end)
