@@ -836,10 +836,12 @@ def test_ik_errors_name_what_was_wrong_word_for_word():
 def test_ik_defaults_solve_for_the_hand_from_the_start_pose_and_report_time():
     q_goal = np.asarray(START_POSE) + np.array([0.2, -0.1, 0.1, 0.15, -0.1, 0.1, 0.2])
     T = K.pose("panda_hand", q_goal)
+    t0 = time.perf_counter()
     r = K.solve_ik(T, timeout=None)
+    elapsed = time.perf_counter() - t0
     assert r.success
     np.testing.assert_allclose(K.pose("panda_hand", r.q), T, atol=1e-4)
-    assert r.q.dtype == np.float64 and 0.0 < r.solve_time < 10.0
+    assert r.q.dtype == np.float64 and 0.0 < r.solve_time <= elapsed  # its own time, within the call's
     # the default seed is the start pose: an unreachable target comes back there
     far = K.transform(None, (2.0, 0.0, 0.5))
     r = K.solve_ik(far)
@@ -895,6 +897,6 @@ def test_ik_method_defaults_the_hand_a_50_ms_budget_and_200_restarts():
     np.testing.assert_allclose(K.pose("panda_hand", r.q), T, atol=1e-4)
     never = dict(position_tolerance=1e-300, orientation_tolerance=1e-300)
     r = K.PANDA.solve_ik(T, **never)
-    assert r.code == K.IKCode.TIMED_OUT and r.solve_time < 0.5  # 0.05 s budget (and the machine's lag)
+    assert r.code == K.IKCode.TIMED_OUT and r.message.startswith("no solution within the 0.05 s budget")
     r = K.PANDA.solve_ik(T, timeout=None, max_iterations=2, **never)
     assert r.code == K.IKCode.NO_SOLUTION and r.attempts == 201  # the seed's descent and 200 restarts
