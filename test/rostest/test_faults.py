@@ -20,6 +20,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import InteractiveMarkerUpdate
 
 from franka_robot_controller_pi.msg import JointGoalStatus
 from franka_robot_controller_pi.panda.kinematics import PandaKinematics, matrix_to_quaternion
@@ -116,22 +117,30 @@ class FaultsTest(unittest.TestCase):
 
     # -- ROS time moves backwards -------------------------------------------------------------
     def test_2_time_moving_backwards_kills_no_timer(self):
-        status = Latest("/franka_control/error_recovery/status", GoalStatusArray)
-        self.assertIsNotNone(status.wait_for(timeout=60.0), "no action status before the jump")
-        tf = Latest("/tf", TFMessage)
-        self.assertIsNotNone(tf.wait_for(timeout=60.0))
-        now = rospy.get_time()
+        # rospy.Timer dies of a jump back (actionlib's status timers), and even with reset=True of
+        # one back to near zero while it is overdue ("time values must be positive"): both jumps
+        watched = {name: Latest(topic, msg_type) for name, topic, msg_type in (
+            ("franka_control's error_recovery status", "/franka_control/error_recovery/status", GoalStatusArray),
+            ("franka_gripper's move status", "/franka_gripper/move/status", GoalStatusArray),
+            ("franka_gripper's grasp status", "/franka_gripper/grasp/status", GoalStatusArray),
+            ("franka_gripper/joint_states", "/franka_gripper/joint_states", JointState),
+            ("/tf", "/tf", TFMessage),
+            ("the follower's marker keep-alive", "/franka_follow_marker/update", InteractiveMarkerUpdate))}
+        for name, latest in watched.items():
+            self.assertIsNotNone(latest.wait_for(timeout=60.0), f"no {name} before the jumps")
         clock = rospy.Publisher("/clock", Clock, queue_size=100)
         self.assertTrue(wait_until(lambda: clock.get_num_connections() >= 3, 30.0))
-        back = Clock(clock=rospy.Time.from_sec(max(now - 30.0, 0.001)))
-        for _ in range(200):  # a burst: every sleeping timer sees time behind its start
-            clock.publish(back)
-            time.sleep(0.001)
+        for back in (max(rospy.get_time() - 30.0, 0.001), 0.001):
+            stamp = Clock(clock=rospy.Time.from_sec(back))
+            for _ in range(200):  # a burst: every sleeping timer sees time behind its start
+                clock.publish(stamp)
+                time.sleep(0.001)
+            time.sleep(0.5)  # the simulation's own /clock takes time forwards again
         clock.unregister()
-        n_status, n_tf = status.count, tf.count
-        self.assertTrue(wait_until(lambda: status.count >= n_status + 10, timeout=60.0),
-                        "franka_control's action status stopped: its timer died of the time jump")
-        self.assertTrue(wait_until(lambda: tf.count >= n_tf + 10, timeout=60.0))
+        counts = {name: latest.count for name, latest in watched.items()}
+        for name, latest in watched.items():
+            self.assertTrue(wait_until(lambda latest=latest, n=counts[name]: latest.count >= n + 10, timeout=60.0),
+                            f"{name} stopped: its timer died of the time jump")
         # error_recovery answers (its action server is whole)
         client = actionlib.SimpleActionClient("/franka_control/error_recovery", ErrorRecoveryAction)
         self.assertTrue(client.wait_for_server(rospy.Duration(30.0)))

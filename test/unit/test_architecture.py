@@ -8,7 +8,7 @@ import pytest
 from franka_robot_controller_pi.paths import SOURCE_ROOT
 
 PKG_DIR = os.path.join(SOURCE_ROOT, "src", "franka_robot_controller_pi")
-# What each folder may import from this package (besides itself, ``paths`` and the generated msg/srv/cfg).
+# What each folder may import from this package (besides itself, ``paths``, ``ros_timer`` and the generated msg/srv/cfg).
 ALLOWED = {
     "panda": set(),
     "hardware": {"panda"},
@@ -23,7 +23,7 @@ ALLOWED = {
     "evaluation": {"panda", "hardware", "control", "controllers", "robot", "cli", "teleop", "cartesian", "probing",
                    "sensors"},
 }
-COMMON = {"paths", "msg", "srv", "cfg"}  # cfg: dynamic_reconfigure's generated <name>Config modules
+COMMON = {"paths", "ros_timer", "msg", "srv", "cfg"}  # cfg: dynamic_reconfigure's generated <name>Config modules
 
 
 def _imports(path, subpackage):
@@ -65,9 +65,10 @@ def test_every_folder_has_a_layer():
     assert folders == set(ALLOWED), "a new folder needs its place in ALLOWED and docs/ARCHITECTURE.md"
 
 
-def test_top_level_holds_no_code_but_the_path_helper():
+def test_top_level_holds_no_code_but_the_path_helper_and_the_ros_timer():
+    # ros_timer is shared by every layer that runs a timer in ROS time (robot, control, cartesian)
     top = {n for n in os.listdir(PKG_DIR) if n.endswith(".py")}
-    assert top == {"__init__.py", "paths.py"}
+    assert top == {"__init__.py", "paths.py", "ros_timer.py"}
 
 
 def _label(value):

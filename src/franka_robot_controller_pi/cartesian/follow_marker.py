@@ -28,6 +28,7 @@ import numpy as np
 
 from ..panda import kinematics
 from ..panda.limits import FCI_LIMITS, JOINT_NAMES
+from ..ros_timer import JumpProofTimer
 from .ik_service import BASE_FRAME, IK_LINKS, RequestError, pose_to_matrix, seed_from_joint_states
 
 DEFAULT_SETTLE_TIME = 0.5  # s
@@ -292,10 +293,16 @@ class FollowMarkerNode:
         self._pub = rospy.Publisher(COMMAND_TOPIC, JointState, queue_size=1)
         self._js_sub = rospy.Subscriber("joint_states", JointState, self._on_joint_states, queue_size=1)
         self._target_sub = rospy.Subscriber(TARGET_TOPIC, PoseStamped, self._on_target_pose, queue_size=10)
-        rate = float(rospy.get_param("~rate", 20.0))
-        # reset=True: when ROS time moves backwards (a /clock restarting) the timer restarts
-        # instead of its thread dying of ROSTimeMovedBackwardsException.
-        self._timer = rospy.Timer(rospy.Duration(1.0 / rate), self._on_timer, reset=True)
+        rate = rospy.get_param("~rate", 20.0)
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (math.isfinite(rate) and rate > 0):
+            raise ValueError(f"~rate must be a finite number of Hz > 0, got {rate!r}")
+        # a timer in ROS time that survives ROS time moving backwards (a /clock restarting);
+        # rospy.Timer does not, even with reset=True (ros_timer's docstring says why)
+        self._timer = JumpProofTimer(1.0 / float(rate), self._on_timer, name="follow_marker")
+        if self._server is not None:
+            # the marker server's own keep-alive is such a rospy.Timer: one that survives beside it
+            # (a second keep-alive is harmless), so RViz does not lose the marker after a jump
+            self._keep_alive = JumpProofTimer(0.5, self._server.keepAlive, name="follow_marker_keep_alive")
         rospy.loginfo(
             "follow_marker: targets from %s%s, commands on %s at %.1f deg/s after %.2f s settle",
             TARGET_TOPIC,

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import threading
 
+from ..ros_timer import survive_time_jumps
+
 _MISSING = object()
 
 # actionlib_msgs/GoalStatus values.
@@ -138,6 +140,7 @@ class RosNodeHandle(NodeHandleBase):
 
         server = actionlib.ActionServer(self.resolve(name), action_spec, goal_cb, cancel_cb, auto_start=False)
         server.start()
+        survive_time_jumps(server, name=f"{self.resolve(name)}/status")
         self._owned.append(_Unregister(server.stop))
         return server
 

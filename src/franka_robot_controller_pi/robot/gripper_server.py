@@ -37,6 +37,7 @@ from typing import Optional
 from ..hardware import gripper as hand_mod
 from ..hardware.gripper import GripperCommand, GripperError
 from ..panda.limits import FINGER_JOINT_NAMES
+from ..ros_timer import JumpProofTimer, survive_time_jumps
 
 log = logging.getLogger("franka_robot_controller_pi.franka_gripper")
 
@@ -147,29 +148,24 @@ class FrankaGripperServers:
                                  ("gripper_action", GripperCommandAction, self._gripper_action)):
             server = actionlib.SimpleActionServer(f"{self._ns}/{name}", action, execute_cb=cb, auto_start=False)
             self._servers[name] = server
-        for server in self._servers.values():
+        for name, server in self._servers.items():
             server.start()
-        self._thread = threading.Thread(target=self._publish_loop, name="franka_gripper_joint_states", daemon=True)
-        self._thread.start()
+            survive_time_jumps(server.action_server, name=f"franka_gripper_{name}_status")
+        self._names = list(self.params.joint_names)
+        self._timer = JumpProofTimer(1.0 / self.params.publish_rate, self._publish_joint_states,
+                                     name="franka_gripper_joint_states")
 
     # -- joint states ---------------------------------------------------------------------------
-    def _publish_loop(self) -> None:
-        rospy = self._rospy
-        rate = rospy.Rate(self.params.publish_rate)
-        names = list(self.params.joint_names)
-        while not rospy.is_shutdown() and not self._stopped.is_set():
-            st = self.hand.state()
-            msg = self._js_cls()
-            msg.header.stamp = rospy.Time.from_sec(st.time)  # the loop's cycle the state is from
-            msg.name = names
-            msg.position = [st.width / 2.0, st.width / 2.0]
-            msg.velocity = [0.0, 0.0]
-            msg.effort = [0.0, 0.0]
-            try:
-                self._js_pub.publish(msg)
-                rate.sleep()
-            except rospy.ROSException:  # shutdown, or time moved backwards
-                break
+    def _publish_joint_states(self, _event=None) -> None:
+        """franka_gripper/joint_states, stamped with the loop cycle the hand's state is from."""
+        st = self.hand.state()
+        msg = self._js_cls()
+        msg.header.stamp = self._rospy.Time.from_sec(st.time)
+        msg.name = self._names
+        msg.position = [st.width / 2.0, st.width / 2.0]
+        msg.velocity = [0.0, 0.0]
+        msg.effort = [0.0, 0.0]
+        self._js_pub.publish(msg)
 
     # -- running a command ----------------------------------------------------------------------
     def _run(self, server, command: GripperCommand):
@@ -259,5 +255,6 @@ class FrankaGripperServers:
 
     def shutdown(self) -> None:
         self._stopped.set()
+        self._timer.shutdown()
         if self.params.stop_at_shutdown:
             self.hand.submit(hand_mod.stop_command())

@@ -56,6 +56,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Optional
 
+from ..ros_timer import survive_time_jumps
 from .clocks import RealTimeClock, SimTimeClock
 from .loop_stats import GcWatch, LoopStats, encode, process_summary
 from .realtime import REALTIME_CONFIGS, demote_others, lock_memory, set_realtime, wants_realtime
@@ -316,7 +317,7 @@ class ErrorRecoveryServer:
         self._timeout = timeout
         self._server = actionlib.SimpleActionServer(ns, ErrorRecoveryAction, execute_cb=self._execute, auto_start=False)
         self._server.start()  # creates the status timer
-        survive_time_jumps(self._server.action_server)
+        survive_time_jumps(self._server.action_server, name="error_recovery_status")
 
     def _execute(self, goal) -> None:
         from franka_msgs.msg import ErrorRecoveryResult
@@ -345,19 +346,6 @@ def missed_cycles(cfg: NodeConfig, period: float) -> int:
     if cfg.sim_time or cfg.realtime != "strict":
         return 0
     return min(MAX_MISSED, max(0, int(round(period / DT)) - 1))
-
-
-def survive_time_jumps(action_server) -> None:
-    """actionlib's status timer is a rospy.Timer without ``reset``: when ROS time moves backwards
-    (a /clock restarting at 0) its thread dies of ROSTimeMovedBackwardsException and the action's
-    status stops, so clients think the server is gone.  Replace it by one that restarts."""
-    import rospy
-
-    old = getattr(action_server, "status_timer", None)
-    if old is None:
-        return
-    old.shutdown()
-    action_server.status_timer = rospy.Timer(old._period, action_server.publish_status_async, reset=True)
 
 
 def _watch(loop: FrankaControlLoop, publish, period: float, master_watch, realtime_tid=None) -> None:

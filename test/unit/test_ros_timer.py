@@ -1,0 +1,225 @@
+"""ros_timer.JumpProofTimer: a ROS-time timer that survives ROS time moving backwards, and
+survive_time_jumps, which puts one in place of an actionlib server's status timer."""
+
+import threading
+
+import pytest
+
+from franka_robot_controller_pi import ros_timer
+from franka_robot_controller_pi.ros_timer import JumpProofTimer, survive_time_jumps
+
+
+class FakeClock:
+    """ROS time that passes only while the timer waits: wait(s) advances it by s."""
+
+    def __init__(self, t=0.0):
+        self.t = t
+        self.shutdown = False
+        self.waits = []
+
+    def now(self):
+        return self.t
+
+    def wait(self, s):
+        self.waits.append(s)
+        self.t += s
+
+    def is_shutdown(self):
+        return self.shutdown
+
+    def clock(self):
+        return self.now, self.wait, self.is_shutdown
+
+
+def run(period, callback, clock, n_max=1000):
+    """Start a timer whose callback is wrapped to stop it after n_max firings; wait for its end."""
+    holder = {}
+
+    def cb(event):
+        callback(event)
+        if holder["timer"].fired + 1 >= n_max:
+            holder["timer"].shutdown()
+
+    timer = JumpProofTimer(period, cb, clock=clock.clock(), start=False)
+    holder["timer"] = timer
+    timer.start()
+    timer.join(30.0)
+    assert not timer.is_alive(), "the timer thread did not end"
+    return timer
+
+
+def test_fires_once_per_period_with_rospy_timer_event_fields():
+    clock = FakeClock(10.0)
+    events = []
+    timer = run(0.2, lambda e: events.append((e.current_expected, e.current_real, e.last_expected, e.last_real)),
+                clock, n_max=5)
+    assert timer.fired == 5
+    assert [e[0] for e in events] == pytest.approx([10.2, 10.4, 10.6, 10.8, 11.0], abs=1e-9)
+    assert [e[1] for e in events] == pytest.approx([10.2, 10.4, 10.6, 10.8, 11.0], abs=1e-9)
+    assert events[0][2] is None and events[0][3] is None
+    assert events[1][2] == pytest.approx(10.2, abs=1e-9) and events[1][3] == pytest.approx(10.2, abs=1e-9)
+    # never waits longer than MAX_WAIT_S at a time (a shutdown is seen within it)
+    assert max(clock.waits) <= ros_timer.MAX_WAIT_S + 1e-12
+
+
+def test_time_jumping_back_to_near_zero_while_overdue_keeps_it_firing():
+    # the case that kills rospy.Timer(reset=True) with "time values must be positive": time jumps
+    # back to 0.001 s while the timer is late.  Here it fires on, a period after the new time.
+    clock = FakeClock(30.0)
+    fired_at = []
+
+    def cb(event):
+        fired_at.append(clock.t)
+        if len(fired_at) == 2:
+            clock.t = 0.001  # the jump, while the timer is overdue for nothing else
+        if len(fired_at) == 3:
+            clock.t = 0.0005  # and back again, before the next firing
+
+    timer = run(0.2, cb, clock, n_max=6)
+    assert timer.jumps == 2
+    assert fired_at[:2] == pytest.approx([30.2, 30.4], abs=1e-9)
+    assert fired_at[2] == pytest.approx(0.201, abs=1e-9)
+    assert fired_at[3:] == pytest.approx([0.2005, 0.4005, 0.6005], abs=1e-9)
+
+
+def test_after_a_jump_back_the_previous_firing_is_forgotten():
+    clock = FakeClock(5.0)
+    events = []
+
+    def cb(event):
+        events.append(event)
+        if len(events) == 2:
+            clock.t = 1.0
+
+    run(0.5, cb, clock, n_max=4)
+    assert events[2].last_expected is None and events[2].last_real is None and events[2].last_duration is None
+    assert events[3].last_real == pytest.approx(1.5, abs=1e-9)
+
+
+def test_a_jump_forwards_gives_one_firing_then_the_period_again():
+    clock = FakeClock(0.0)
+    fired_at = []
+
+    def cb(event):
+        fired_at.append(clock.t)
+        if len(fired_at) == 1:
+            clock.t = 100.0  # late by 500 periods: no burst of catch-up firings
+
+    run(0.2, cb, clock, n_max=4)
+    assert fired_at == pytest.approx([0.2, 100.0, 100.2, 100.4], abs=1e-9)
+
+
+def test_a_failing_callback_is_logged_once_and_the_timer_goes_on(caplog):
+    clock = FakeClock(0.0)
+    calls = []
+    holder = {}
+
+    def cb(event):
+        calls.append(clock.t)
+        if len(calls) >= 4:
+            holder["timer"].shutdown()
+        raise ValueError("bad status")
+
+    with caplog.at_level("ERROR", logger="rosout"):
+        timer = JumpProofTimer(0.1, cb, clock=clock.clock(), start=False, name="status")
+        holder["timer"] = timer
+        timer.start()
+        timer.join(30.0)
+    assert not timer.is_alive()
+    assert len(calls) == 4 and timer.errors == 4 and timer.fired == 4
+    lines = [r.getMessage() for r in caplog.records]
+    assert lines == ["status: callback failed (ValueError: bad status); the timer goes on"]
+
+
+def test_shutdown_of_ros_ends_the_thread():
+    clock = FakeClock(0.0)
+    clock.shutdown = True
+    timer = JumpProofTimer(0.1, lambda e: None, clock=clock.clock())
+    timer.join(30.0)
+    assert not timer.is_alive() and timer.fired == 0
+
+
+def test_shutdown_before_the_first_firing_fires_nothing():
+    clock = FakeClock(0.0)
+    gate = threading.Event()
+
+    def wait(s):
+        gate.wait(30.0)
+        clock.t += s
+
+    timer = JumpProofTimer(0.1, lambda e: None, clock=(clock.now, wait, clock.is_shutdown))
+    timer.shutdown()
+    gate.set()
+    timer.join(30.0)
+    assert not timer.is_alive() and timer.fired == 0
+
+
+@pytest.mark.parametrize("period", [0, -0.1, float("nan"), float("inf"), "fast"])
+def test_bad_periods_are_refused(period):
+    with pytest.raises((ValueError, TypeError), match="period|could not convert"):
+        JumpProofTimer(period, lambda e: None, clock=FakeClock().clock(), start=False)
+
+
+def test_a_callback_that_is_not_callable_is_refused():
+    with pytest.raises(TypeError, match="callback must be callable"):
+        JumpProofTimer(0.1, "publish", clock=FakeClock().clock(), start=False)
+
+
+class _Duration:
+    def __init__(self, s):
+        self.s = s
+
+    def to_sec(self):
+        return self.s
+
+
+class _OldTimer:
+    def __init__(self, period):
+        self._period = _Duration(period)
+        self.stopped = False
+
+    def shutdown(self):
+        self.stopped = True
+
+
+class _Server:
+    def __init__(self, timer):
+        self.status_timer = timer
+        self.published = 0
+
+    def publish_status_async(self, event):
+        self.published += 1
+
+
+def test_survive_time_jumps_replaces_the_status_timer(monkeypatch):
+    made = {}
+
+    class Recorder(JumpProofTimer):
+        def __init__(self, period, callback, name="ros_timer", clock=None, start=True):
+            made.update(period=period, callback=callback, name=name)
+            super().__init__(period, callback, name=name, clock=FakeClock().clock(), start=False)
+
+    monkeypatch.setattr(ros_timer, "JumpProofTimer", Recorder)
+    old = _OldTimer(0.2)
+    server = _Server(old)
+    survive_time_jumps(server, name="error_recovery_status")
+    assert old.stopped
+    assert isinstance(server.status_timer, Recorder)
+    assert made["period"] == 0.2 and made["name"] == "error_recovery_status"
+    made["callback"](None)
+    assert server.published == 1
+
+
+def test_survive_time_jumps_before_start_says_so():
+    with pytest.raises(RuntimeError, match="no status timer yet"):
+        survive_time_jumps(_Server(None))
+
+
+def test_rounding_of_float_times_is_never_taken_for_a_jump():
+    # 0.1 s periods summed over 1000 firings: the times do not add up exactly, and the timer must
+    # neither see a jump in that nor spin without waiting
+    clock = FakeClock(1234.5678)
+    timer = run(0.1, lambda e: None, clock, n_max=1000)
+    assert timer.fired == 1000 and timer.jumps == 0
+    assert clock.t == pytest.approx(1234.5678 + 100.0, abs=1e-6)
+    assert len(clock.waits) <= 2 * 1000
