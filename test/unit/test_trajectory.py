@@ -502,3 +502,322 @@ def test_a_stop_that_no_duration_makes_feasible_takes_its_minimum_after_a_few_tr
     monkeypatch.setattr(tr, "make_segment", lambda *a: calls.append(a[2]) or real(*a))
     stop = tr.stop_trajectory(0.0, (START_POSE, vmax * 0.9, amax * 0.3), min_duration=2.0)
     assert stop.end_time == 2.0 and len(calls) == 4
+
+
+# -- build_trajectory: its edges, word for word ------------------------------------------------------
+
+def test_an_empty_trajectory_is_not_built_but_named_a_stop():
+    wp = tr.parse_trajectory(msg([]), J)
+    with pytest.raises(ValueError) as e:
+        tr.build_trajectory(wp, hold(), 0.0, J)
+    assert str(e.value) == "an empty trajectory is a stop: use stop_trajectory"
+
+
+def test_a_stamp_under_one_second_is_a_stamp_not_now():
+    z = [0.0] * 7
+    built = build([point(1.0, offset(0.01), z)], now=0.2, stamp=0.5)
+    assert built.trajectory.goal_start == pytest.approx(0.5, abs=1e-12)
+    assert built.trajectory.goal_end == pytest.approx(1.5, abs=1e-12)
+    assert built.warnings == ()  # no point dropped, nothing to say
+
+
+def test_the_longest_trajectory_is_counted_from_now_and_named_with_its_length():
+    z = [0.0] * 7
+    now = 5000.0
+    # ends exactly MAX_DURATION from now: accepted (only "more than" is refused), however late now is
+    built = build([point(1.0, offset(0.01), z), point(tr.MAX_DURATION, offset(0.02), z)], now=now)
+    assert built.trajectory.goal_end == pytest.approx(now + tr.MAX_DURATION)
+    with pytest.raises(tr.TrajectoryError) as e:
+        build([point(1.0, offset(0.01), z), point(2.0, offset(0.015), z),
+               point(tr.MAX_DURATION + 2.5, offset(0.02), z)], now=now)
+    assert e.value.code == tr.INVALID_GOAL
+    assert str(e.value) == (f"the trajectory ends {tr.MAX_DURATION + 2.5:.1f} s from now; "
+                            f"at most {tr.MAX_DURATION:g} s are accepted")
+
+
+def test_a_point_within_a_nanosecond_of_now_is_dropped_as_now():
+    z = [0.0] * 7
+    built = build([point(1e-9, START_POSE, z), point(1.0, offset(0.01), z)], now=0.0)
+    assert built.warnings[0].startswith("Dropping first 1 trajectory point(s) out of 2")
+
+
+def test_drop_messages_give_the_times_from_now():
+    z = [0.0] * 7
+    built = build([point(1, offset(0.01), z), point(4, offset(0.04), z)], now=12.5, stamp=10.0)
+    assert built.warnings == ("Dropping first 1 trajectory point(s) out of 2, as they occur before the current time. "
+                              "First valid point will be reached in 1.500s.",)
+    with pytest.raises(tr.TrajectoryError) as e:
+        build([point(1, offset(0.01)), point(2, offset(0.02))], now=20.0, stamp=10.0)
+    assert str(e.value) == ("Dropping all 2 trajectory point(s), as they occur before the current time. "
+                            "Last point is 8.000s in the past.")
+
+
+def test_the_running_trajectory_runs_through_its_segments_until_the_new_one_starts():
+    z = [0.0] * 7
+    # a running trajectory of three waypoints (0.5 s apart), the new one stamped after two of them
+    running = build([point(0.5 * (k + 1), offset(0.05 * (k + 1), 2), z, z) for k in range(3)], now=0.0).trajectory
+    spliced = build([point(1.0, offset(-0.05, 2), z, z)], base=running, now=0.1, stamp=1.2)
+    traj = spliced.trajectory
+    for t in (0.1, 0.3, 0.6, 0.9, 1.1, 1.19):
+        for k in range(3):
+            np.testing.assert_allclose(traj.state_at(t)[k], running.state_at(t)[k], atol=1e-12)
+    kept = traj.segments[:traj.bridge[0]]
+    assert len(kept) == 3 and all(s.t0 < 1.2 for s in kept)
+
+
+def test_a_running_segment_that_starts_when_the_new_one_does_is_not_kept():
+    z = [0.0] * 7
+    running = build([point(0.5 * (k + 1), offset(0.05 * (k + 1), 2), z, z) for k in range(3)], now=0.0).trajectory
+    starts = [s.t0 for s in running.segments]
+    assert 1.0 in starts
+    traj = build([point(1.0, offset(-0.05, 2), z, z)], base=running, now=0.1, stamp=1.0).trajectory
+    assert [s.t0 for s in traj.segments[:traj.bridge[0]]] == [0.0, 0.5]
+    assert traj.segment_at(1.0) == traj.bridge[0]  # at 1.0 the bridge is in force, nothing of the old one
+
+
+def test_the_bridge_kind_comes_from_the_first_point_alone():
+    # the first point has velocities, the last none: the bridge from the running state is cubic
+    # (it ends at the first point's velocity), whatever the last point carries
+    v = np.zeros(7)
+    v[1] = 0.1
+    traj = build([point(1.0, offset(0.05, 1), v), point(2.0, offset(0.1, 1))], now=0.0).trajectory
+    assert traj.bridge[1] == tr.CUBIC
+    moved = tr.rebridge(traj, hold(0.0), 0.3, J)
+    # the bridge (0.3 to 1.0) ends at the first point's velocity; the next segment is linear
+    np.testing.assert_allclose(moved.state_at(1.0 - 1e-9)[1], v, atol=1e-6)
+    np.testing.assert_allclose(moved.state_at(1.0)[0], offset(0.05, 1), atol=1e-12)
+
+
+def _ends_moving(traj, goal_end):
+    """True when the trajectory goes on moving after its last waypoint (a braking tail)."""
+    return traj.end_time > goal_end + 1e-9 and bool(np.any(traj.state_at(goal_end + 1e-3)[1] != 0.0))
+
+
+def test_which_last_points_need_a_braking_tail():
+    z = np.zeros(7)
+    v = z.copy()
+    v[0] = 0.2
+    a = z.copy()
+    a[0] = 0.5
+    # cubic, moving at the end: tail
+    traj = build([point(1.0, offset(0.1, 0), v)]).trajectory
+    assert _ends_moving(traj, 1.0)
+    # quintic at rest but accelerating at the end: tail, starting with that acceleration
+    traj = build([point(1.0, offset(0.1, 0), z, a)]).trajectory
+    assert _ends_moving(traj, 1.0) or traj.end_time > 1.0 + 1e-9
+    np.testing.assert_allclose(traj.state_at(1.0 + 1e-9)[2], a, atol=1e-5)
+    # quintic at rest: hold at once
+    traj = build([point(1.0, offset(0.1, 0), z, z)]).trajectory
+    assert traj.end_time == pytest.approx(1.0) and traj.segments[-1].kind == tr.HOLD
+    # positions only: linear, hold at once (a linear segment has no end velocity to brake from)
+    traj = build([point(1.0, offset(0.1, 0))]).trajectory
+    assert traj.segments[-1].kind == tr.HOLD and traj.end_time == pytest.approx(1.0)
+    # the point before the last moving, the last at rest: hold at the last
+    traj = build([point(1.0, offset(0.1, 0), v, a), point(2.0, offset(0.3, 0), z, z)]).trajectory
+    assert traj.segments[-1].kind == tr.HOLD and traj.end_time == pytest.approx(2.0)
+    # a cubic end at rest whose point before had velocities: hold
+    traj = build([point(1.0, offset(0.1, 0), v), point(2.0, offset(0.3, 0), z)]).trajectory
+    assert traj.segments[-1].kind == tr.HOLD and traj.end_time == pytest.approx(2.0)
+
+
+def test_a_cubic_end_brakes_from_zero_acceleration_even_with_accelerations_before():
+    # the last segment is cubic (its point has no accelerations): the tail starts at a = 0
+    z = np.zeros(7)
+    v = z.copy()
+    v[0] = 0.2
+    a = z.copy()
+    a[0] = 1.0
+    traj = build([point(1.0, offset(0.1, 0), v, a), point(2.0, offset(0.35, 0), v)]).trajectory
+    assert traj.segments[traj.bridge[0] + 1].kind == tr.CUBIC
+    np.testing.assert_allclose(traj.state_at(2.0 + 1e-9)[1], v, atol=1e-6)
+    np.testing.assert_allclose(traj.state_at(2.0 + 1e-9)[2], 0.0, atol=1e-5)
+
+
+def test_the_braking_tail_keeps_the_limits_it_was_built_with():
+    slow = FCI_LIMITS.scaled(0.2)
+    v = np.zeros(7)
+    v[3] = 0.9 * slow.dq_max[3]
+    wp = tr.parse_trajectory(msg([point(3.0, offset(0.4, 3), v)]), J)
+    traj = tr.build_trajectory(wp, hold(0.0), 0.0, J, slow).trajectory
+    taus = np.linspace(3.0, traj.end_time, 800)
+    acc = np.array([traj.state_at(t)[2] for t in taus])
+    assert np.all(np.abs(acc) <= np.array(slow.ddq_max) * (1 + 1e-9))
+    assert not traj.state_at(traj.end_time + 1.0)[1].any()
+
+
+# -- Trajectory and the motion check, at their edges ------------------------------------------------
+
+def test_a_trajectory_refuses_no_segments_and_unsorted_ones_word_for_word():
+    with pytest.raises(ValueError) as e:
+        tr.Trajectory([])
+    assert str(e.value) == "a trajectory needs at least one segment"
+    q = np.array(START_POSE)
+    segs = [tr.hold_segment(t, q) for t in (0.0, 2.0, 1.0)]  # only the last pair is out of order
+    with pytest.raises(ValueError) as e:
+        tr.Trajectory(segs)
+    assert str(e.value) == "segments must be sorted by start time"
+
+
+def test_a_trajectory_ends_where_its_last_moving_segment_does_and_has_no_final_unless_given():
+    q = np.array(START_POSE)
+    seg = tr.make_segment(1.0, (q, np.zeros(7), np.zeros(7)), 3.0, (offset(0.1), np.zeros(7), np.zeros(7)), tr.CUBIC)
+    traj = tr.Trajectory([seg])
+    assert traj.end_time == 3.0 and traj.final is None
+    assert tr.Trajectory([tr.hold_segment(4.0, q)]).end_time == 4.0
+
+
+def _linear(T, dq, joint=3, t0=0.0):
+    q0 = np.array(START_POSE)
+    q1 = q0.copy()
+    q1[joint] += dq * T
+    return tr.make_segment(t0, (q0, np.zeros(7), np.zeros(7)), t0 + T, (q1, np.zeros(7), np.zeros(7)), tr.LINEAR)
+
+
+def check(segments, t_b=0.0, limits=FCI_LIMITS):
+    tr._check_motion(segments, J, limits, t_b, lambda k: tr._where(k, 0, len(segments)))
+
+
+def test_the_motion_check_allows_the_limit_itself_up_to_rounding_and_no_more():
+    vmax = FCI_LIMITS.dq_max[3]
+    check([_linear(1.0, vmax)])  # exactly dq_max: allowed
+    check([_linear(1.0, vmax * (1 + 0.5e-9))])  # rounding above it: allowed
+    with pytest.raises(tr.TrajectoryError, match="panda_joint4 would need"):
+        check([_linear(1.0, vmax * (1 + 5e-9))])
+    # the same for the acceleration of a cubic segment: at rest to at rest over T, a(0) = 6 d / T^2
+    amax, T = FCI_LIMITS.ddq_max[1], 1.0
+    q0 = np.array(START_POSE)
+
+    def cubic(a0):
+        q1 = q0.copy()
+        q1[1] += a0 * T * T / 6.0
+        return tr.make_segment(0.0, (q0, np.zeros(7), np.zeros(7)), T, (q1, np.zeros(7), np.zeros(7)), tr.CUBIC)
+
+    check([cubic(amax * (1 - 1e-12))])
+    check([cubic(amax * (1 + 0.5e-9))])
+    with pytest.raises(tr.TrajectoryError, match="rad/s\\^2"):
+        check([cubic(amax * (1 + 5e-9))])
+
+
+def test_the_position_check_allows_rounding_at_the_limit_only():
+    hi = FCI_LIMITS.q_max[0]
+    q0 = np.array(START_POSE)
+    q0[0] = hi - 0.01
+
+    def to(p):
+        q1 = q0.copy()
+        q1[0] = p
+        return tr.make_segment(0.0, (q0, np.zeros(7), np.zeros(7)), 1.0, (q1, np.zeros(7), np.zeros(7)), tr.LINEAR)
+
+    check([to(hi)])
+    check([to(hi + 0.9e-9 * (1.0 + abs(hi)))])
+    with pytest.raises(tr.TrajectoryError, match="outside the FCI"):
+        check([to(hi + 1.5e-9 * (1.0 + abs(hi)))])
+    lo = FCI_LIMITS.q_min[0]
+    q0[0] = lo + 0.01
+    check([to(lo)])
+    check([to(lo - 0.9e-9 * (1.0 + abs(lo)))])
+    with pytest.raises(tr.TrajectoryError, match="outside the FCI"):
+        check([to(lo - 1.5e-9 * (1.0 + abs(lo)))])
+
+
+def test_the_motion_check_looks_past_a_hold():
+    q = np.array(START_POSE)
+    with pytest.raises(tr.TrajectoryError, match="would need"):
+        check([tr.hold_segment(0.0, q), _linear(0.1, 10.0, joint=0, t0=0.0)])
+
+
+def test_a_short_segment_is_checked_in_its_middle_too():
+    # 2 ms, at rest to at rest: the velocity peaks at the middle sample (1.5 d / T), the ends are 0;
+    # the velocity is refused (its check comes before the acceleration's)
+    T = 2 * tr.CHECK_PERIOD
+    q0 = np.array(START_POSE)
+    q1 = q0.copy()
+    q1[5] += 1.2 * FCI_LIMITS.dq_max[5] * T / 1.5
+    seg = tr.make_segment(0.0, (q0, np.zeros(7), np.zeros(7)), T, (q1, np.zeros(7), np.zeros(7)), tr.CUBIC)
+    with pytest.raises(tr.TrajectoryError) as e:
+        check([seg])
+    assert "rad/s at 0.001 s" in str(e.value) and "panda_joint6" in str(e.value)
+
+
+def test_refusals_name_the_first_offending_sample_relative_to_the_goal_start():
+    # joint 4 too fast from its first sample on, in a segment starting 0.25 s after t_b
+    vmax = FCI_LIMITS.dq_max[3]
+    seg = _linear(0.2, 2 * vmax, t0=10.25)
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr._check_motion([seg], J, FCI_LIMITS, 10.0, lambda k: tr._where(k, 0, 1))
+    assert str(e.value) == (f"panda_joint4 would need {2 * vmax:.4g} rad/s at 0.250 s (from the current state to "
+                            f"point 0), more than dq_max {vmax:g} rad/s")
+    hi = FCI_LIMITS.q_max[6]
+    q0 = np.array(START_POSE)
+    q0[6] = hi - 0.05
+    q1 = q0.copy()
+    q1[6] = hi + 0.05
+    seg = tr.make_segment(10.5, (q0, np.zeros(7), np.zeros(7)), 11.5, (q1, np.zeros(7), np.zeros(7)), tr.LINEAR)
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr._check_motion([seg], J, FCI_LIMITS, 10.0, lambda k: tr._where(k, 0, 1))
+    # the first sample beyond the limit: 0.501 s into the segment (p passes hi at 0.5 s)
+    text = str(e.value)
+    assert text.startswith("panda_joint7 would reach ")
+    assert " rad at 1.001 s (from the current state to point 0)" in text
+    assert text.endswith(f"outside the FCI limits [{FCI_LIMITS.q_min[6]:.4f}, {hi:.4f}] rad")
+    amax = FCI_LIMITS.ddq_max[2]
+    q0 = np.array(START_POSE)
+    q1 = q0.copy()
+    q1[2] += 3 * amax * 0.2 ** 2 / 6.0  # at rest to at rest over 0.2 s: a(0) = 6 d / T^2 = 3 amax
+    seg = tr.make_segment(10.75, (q0, np.zeros(7), np.zeros(7)), 10.95, (q1, np.zeros(7), np.zeros(7)), tr.CUBIC)
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr._check_motion([seg], J, FCI_LIMITS, 10.0, lambda k: tr._where(k, 0, 1))
+    assert str(e.value).startswith(f"panda_joint3 would need {3 * amax:.4g} rad/s^2 at 0.750 s (from the current state")
+
+
+# -- rebridge and goal tolerances, word for word -----------------------------------------------------
+
+def test_a_late_rebridge_names_how_late_and_breaks_no_limit_silently():
+    z = [0.0] * 7
+    late = build([point(1.5, offset(-0.1, 3), z, z)], base=hold(0.0), now=0.5).trajectory
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr.rebridge(late, hold(0.0), 2.25, J)
+    assert e.value.code == tr.OLD_HEADER_TIMESTAMP
+    assert str(e.value) == ("the trajectory reached the controller too late: its first point was due 0.250s ago "
+                            "or is less than one cycle ahead")
+    # the running trajectory is fast the other way: the new bridge would need more than ddq_max;
+    # the refusal names the first point kept (point 1: point 0 was dropped as past)
+    v = np.zeros(7)
+    v[3] = 2.0
+    running = tr.stop_trajectory(0.0, (offset(0.0), v, np.zeros(7)))
+    spliced = build([point(0.0, offset(0.0), z, z), point(1.0, offset(-0.1, 3), z, z)], base=hold(0.0), now=0.0)
+    assert spliced.trajectory.bridge[4] == 1
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr.rebridge(spliced.trajectory, running, 0.9, J)
+    assert e.value.code == tr.INVALID_GOAL
+    assert str(e.value).startswith("panda_joint4 would need ")
+    assert " s (from the current state to point 1), more than " in str(e.value)
+
+
+def test_a_rebridged_trajectory_keeps_all_its_waypoints_and_can_be_rebridged_again():
+    z = [0.0] * 7
+    qs = [offset(0.05, 2), offset(0.1, 2), offset(0.12, 2)]
+    late = build([point(1.0 + k, q, z, z) for k, q in enumerate(qs)], base=hold(0.0), now=0.0).trajectory
+    moved = tr.rebridge(late, hold(0.0), 0.2, J)
+    assert moved.bridge[0] == 0
+    again = tr.rebridge(moved, moved, 0.5, J)
+    for traj in (moved, again):
+        for k, q in enumerate(qs):
+            np.testing.assert_allclose(traj.state_at(1.0 + k)[0], q, atol=1e-12)
+        np.testing.assert_allclose(traj.state_at(1.5)[0], late.state_at(1.5)[0], atol=1e-12)
+    for k in range(3):
+        np.testing.assert_allclose(again.state_at(0.5)[k], moved.state_at(0.5)[k], atol=1e-9)
+
+
+def test_bad_tolerances_are_invalid_goals_word_for_word():
+    base = tr.Tolerances.default(7)
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr.goal_tolerances(base, [], [NS(name="panda_joint2", position=float("nan"), velocity=0.0, acceleration=0.0)],
+                           None, J)
+    assert e.value.code == tr.INVALID_GOAL and str(e.value) == "goal_tolerance of panda_joint2: position is nan"
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr.goal_tolerances(base, [], [], dur(float("inf")), J)
+    assert e.value.code == tr.INVALID_GOAL and str(e.value) == "goal_time_tolerance is inf"
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr.goal_tolerances(base, [NS(position=0.1, velocity=0.0, acceleration=0.0)], [], None, J)
+    assert e.value.code == tr.INVALID_GOAL and str(e.value).startswith("path_tolerance names joint None, not one of")
