@@ -8,7 +8,8 @@ import pytest
 from franka_robot_controller_pi.paths import SOURCE_ROOT
 
 PKG_DIR = os.path.join(SOURCE_ROOT, "src", "franka_robot_controller_pi")
-# What each folder may import from this package (besides itself, ``paths``, ``ros_timer`` and the generated msg/srv/cfg).
+# What each folder may import from this package (besides itself, ``paths``, ``ros_timer``
+# and the generated msg/srv/cfg).
 ALLOWED = {
     "panda": set(),
     "hardware": {"panda"},
