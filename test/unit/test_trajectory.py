@@ -821,3 +821,151 @@ def test_bad_tolerances_are_invalid_goals_word_for_word():
     with pytest.raises(tr.TrajectoryError) as e:
         tr.goal_tolerances(base, [NS(position=0.1, velocity=0.0, acceleration=0.0)], [], None, J)
     assert e.value.code == tr.INVALID_GOAL and str(e.value).startswith("path_tolerance names joint None, not one of")
+
+
+# -- the small pieces, at their edges -------------------------------------------------------------
+
+def test_values_that_are_not_numbers_are_invalid_goals_naming_the_point_and_field():
+    for bad in (["0.1"] * 7, [None] * 7, [True] * 7):
+        with pytest.raises(tr.TrajectoryError) as e:
+            build([point(1.0, bad)])
+        assert e.value.code == tr.INVALID_GOAL
+        assert str(e.value).startswith("point 0: positions must be numbers, got ")
+    with pytest.raises(tr.TrajectoryError, match="point 1: velocities must be numbers"):
+        build([point(1.0, offset(0.01)), point(2.0, offset(0.02), ["fast"] * 7)])
+    # numpy's numbers are numbers
+    build([point(1.0, [np.float64(x) for x in offset(0.01)], [np.int64(0)] * 7)])
+
+
+def test_the_pid_integral_is_clamped_below_too():
+    pid = tr.JointPid([1.0] * 7, [10.0] * 7, [2.0] * 7, [0.5] * 7)
+    e, de = -np.ones(7), np.full(7, -0.1)
+    for _ in range(1000):
+        out = pid.compute(e, de, 1e-3)
+    np.testing.assert_allclose(out, -1.0 - 0.5 - 0.2)
+
+
+def test_sampling_past_the_end_of_a_late_segment_holds_its_end_state():
+    z = np.zeros(7)
+    seg = tr.make_segment(5.0, (offset(0.0), z, z), 6.0, (offset(0.1), z, z), tr.CUBIC)
+    p, v, a = np.empty(7), np.empty(7), np.empty(7)
+    for t in (6.5, 8.0, 11.0, 11.5):  # past t1, some of it before t1 + t0
+        seg.sample_into(t, p, v, a)
+        np.testing.assert_allclose(p, offset(0.1), atol=1e-12)
+        np.testing.assert_allclose(v, 0.0, atol=1e-12)
+
+
+def test_loop_sampling_reaches_the_last_segment_and_writes_the_acceleration():
+    z = np.zeros(7)
+    v = z.copy()
+    v[4] = 0.1
+    first = tr.make_segment(0.0, (offset(0.0), z, z), 1.0, (offset(0.05, 4), v, z), tr.QUINTIC)
+    second = tr.make_segment(1.0, (offset(0.05, 4), v, z), 2.0, (offset(0.08, 4), z, z), tr.QUINTIC)
+    traj = tr.Trajectory([first, second])  # the last segment moves (no hold after it)
+    assert not traj.is_hold()
+    p, vel, acc = np.empty(7), np.empty(7), np.full(7, np.nan)
+    for t in np.linspace(0.0, 2.0, 41):
+        traj.sample_into(float(t), p, vel, acc)
+        ref = traj.state_at(float(t))
+        for got, want in zip((p, vel, acc), ref):
+            np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_default_tolerances_have_no_goal_time_and_a_lone_moving_segment_is_no_hold():
+    assert tr.Tolerances.default(7).goal_time == 0.0
+    z = np.zeros(7)
+    seg = tr.make_segment(0.0, (offset(0.0), z, z), 1.0, (offset(0.1), z, z), tr.LINEAR)
+    assert not tr.Trajectory([seg]).is_hold()
+    assert tr.hold_trajectory(0.0, START_POSE).is_hold()
+
+
+def test_segment_kinds_follow_the_point_before_too():
+    v = [0.0] * 7
+    v[2] = 0.05
+    a = [0.0] * 7
+    a[2] = 0.01
+    # point 0 positions only, points 1 and 2 with velocities (and 2 with accelerations, 1 without)
+    traj = build([point(1.0, offset(0.01, 2)), point(2.0, offset(0.05, 2), v), point(3.0, offset(0.1, 2), v, a)],
+                 now=0.0).trajectory
+    kinds = [s.kind for s in traj.segments[traj.bridge[0]:]]
+    assert kinds[:3] == [tr.LINEAR, tr.LINEAR, tr.CUBIC]
+    # all three with velocities, 1 and 2 with accelerations too: quintic from 1 to 2
+    traj = build([point(1.0, offset(0.01, 2), v), point(2.0, offset(0.05, 2), v, a), point(3.0, offset(0.1, 2), v, a)],
+                 now=0.0).trajectory
+    kinds = [s.kind for s in traj.segments[traj.bridge[0]:]]
+    assert kinds[:3] == [tr.CUBIC, tr.CUBIC, tr.QUINTIC]
+
+
+def test_waypoints_on_the_limits_are_allowed_and_beyond_by_more_than_rounding_refused():
+    hi, lo = np.array(FCI_LIMITS.q_max), np.array(FCI_LIMITS.q_min)
+    near_hi = np.array(START_POSE)
+    near_hi[0] = hi[0]
+    wp = tr.parse_trajectory(msg([point(10.0, near_hi)]), J)
+    tr._check_waypoints(wp, J, FCI_LIMITS)
+    near_lo = np.array(START_POSE)
+    near_lo[0] = lo[0]
+    tr._check_waypoints(tr.parse_trajectory(msg([point(10.0, near_lo)]), J), J, FCI_LIMITS)
+    for scale, ok in ((1.0, True), (1 + 0.5e-9, True), (1 + 5e-9, False)):
+        v = np.zeros(7)
+        v[1] = FCI_LIMITS.dq_max[1] * scale
+        acc = np.zeros(7)
+        acc[2] = FCI_LIMITS.ddq_max[2] * scale
+        for pt in (point(10.0, START_POSE, v), point(10.0, START_POSE, np.zeros(7), acc)):
+            if ok:
+                tr._check_waypoints(tr.parse_trajectory(msg([pt]), J), J, FCI_LIMITS)
+            else:
+                with pytest.raises(tr.TrajectoryError, match="is beyond"):
+                    tr.parse_trajectory(msg([pt]), J)  # parsing checks the waypoints
+
+
+def test_seconds_of_numbers_and_of_durations():
+    assert tr._seconds(2.5) == 2.5 and tr._seconds(3) == 3.0
+    assert tr._seconds(dur(1.5)) == 1.5
+
+
+def test_where_names_the_braking_tail():
+    assert tr._where(0, 2, 5) == "(from the current state to point 2)"
+    assert tr._where(2, 2, 5) == "(from point 3 to point 4)"
+    assert tr._where(3, 2, 5) == "(braking to rest after the last point)"
+
+
+def test_violations_report_desired_minus_actual_and_skip_zero_tolerances():
+    tol = tr.Tolerances.default(7)
+    tol = tr.goal_tolerances(tol, [NS(name="panda_joint3", position=0.1, velocity=0.2, acceleration=0.0)],
+                             [NS(name="panda_joint5", position=0.01, velocity=0.05, acceleration=0.0)], None, J)
+    q_d, dq_d = np.full(7, 1.0), np.zeros(7)
+    q, dq = q_d.copy(), dq_d.copy()
+    q[2] = 1.3
+    assert tr.path_violation(tol, q_d, dq_d, q, dq) == (2, "position", pytest.approx(-0.3), 0.1)
+    q[2] = 1.0
+    dq[2] = 0.5
+    assert tr.path_violation(tol, q_d, dq_d, q, dq) == (2, "velocity", pytest.approx(-0.5), 0.2)
+    # at the goal: velocity against rest (error = -dq); a joint with tolerance 0 is not checked
+    dq = np.zeros(7)
+    dq[4] = 0.2
+    dq[0] = 5.0  # panda_joint1 far from rest, but its goal_velocity tolerance is 0: not checked
+    tol0 = tr.Tolerances(**{k: getattr(tol, k) for k in ("path_position", "path_velocity", "path_acceleration",
+                                                          "goal_position", "goal_acceleration")},
+                         goal_velocity=np.array([0.0, 0, 0, 0, 0.05, 0, 0]), goal_time=0.0)
+    assert tr.goal_violation(tol0, q_d, q_d, dq) == (4, "velocity", pytest.approx(-0.2), 0.05)
+
+
+def test_segment_and_joint_name_errors_word_for_word():
+    z = np.zeros(7)
+    with pytest.raises(ValueError) as e:
+        tr.make_segment(1.0, (offset(0.0), z, z), 1.0, (offset(0.1), z, z), tr.CUBIC)
+    assert str(e.value) == "segment duration must be > 0, got 0.0"
+    with pytest.raises(ValueError) as e:
+        tr.make_segment(0.0, (offset(0.0), z, z), 1.0, (offset(0.1), z, z), "spline")
+    assert str(e.value) == "unknown segment kind 'spline'"
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr.match_joints(J[:6] + [7], J)
+    assert e.value.code == tr.INVALID_JOINTS
+    assert str(e.value) == f"joint_names must be strings, got {J[:6] + [7]!r}"
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr.match_joints(J + [J[0]], J)  # repeated only: nothing missing, nothing unknown
+    assert e.value.code == tr.INVALID_JOINTS and "repeated ['panda_joint1']" in str(e.value)
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr.match_joints(J[:6] + ["elbow"], J)
+    assert str(e.value) == ("Joints on incoming goal don't match the controller joints: missing ['panda_joint7'], "
+                            f"unknown ['elbow'] (the controller's joints: {J})")

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import bisect
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Optional
@@ -383,6 +384,8 @@ def parse_trajectory(msg, joints: Sequence[str], limits: JointLimits = FCI_LIMIT
                     INVALID_GOAL,
                     f"point {i}: {len(values)} {label} for {n} joints"
                     + ("" if flag is None else " (give one per joint, or none)"))
+            if not all(isinstance(x, numbers.Real) and not isinstance(x, bool) for x in values):
+                raise TrajectoryError(INVALID_GOAL, f"point {i}: {label} must be numbers, got {values!r}")
             arr = np.asarray(values, dtype=float)[perm]
             bad = np.flatnonzero(~np.isfinite(arr))
             if bad.size:
