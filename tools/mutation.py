@@ -199,6 +199,10 @@ _HOLD_STAYS_INSIDE = ("unreachable: the hold starts with q_d inside the band (_s
                       "joint with room <= 1e-12 stops in place; so q_n never leaves the band and this clip never acts")
 _EXACT_TOL = ("precision only: an error exactly equal to the tolerance (to the last bit) is accepted by one and "
               "given one more iteration by the other")
+_EXACT_LIMIT = ("precision only: a value exactly equal to the limit (times 1 + 1e-9, or plus the position "
+                "slack), to the last bit, is accepted by one and refused by the other")
+_EXACT_TOL_JTC = ("precision only: an error exactly equal to the tolerance, to the last bit, is a violation for one "
+                  "and not the other")
 _DEADLINE_AGAIN = ("the caller checks the deadline again before any further attempt, so a descent that ran out of "
                    "time ends the solve as TIMED_OUT whatever flag it returned")
 _INFOS_HAVE_NAMES = ("the stop list holds ControllerInfo objects (RobotHW.do_switch; the manager passes its infos), "
@@ -610,6 +614,38 @@ EQUIVALENT: dict = {
         ("_arg", ".reshape(-1)", ".reshape(-2)", "numpy (2.4) takes any negative size as the unknown one"),
         ("_rnea", "d0 = d1 = d2 = 0.0", "d0 = d1 = d2 = 1.0", "d is used only as d x g, and g (what the "
          "links beyond transmit) is zero for the last link, the only one that keeps the initial d"),
+    ],
+    "trajectory": [
+        ("JointPid.compute", "if dt > 0.0:", "if dt >= 0.0:", "dt = 0 adds e * 0 = 0 to the integral (e is finite: "
+         "desired minus measured, both finite)"),
+        ("Segment.sample_into", "if tau < 0.0:", "if tau <= 0.0:", "at tau = 0 both leave tau at 0"),
+        ("Segment.sample_into", "elif tau > self.t1 - self.t0:", "elif tau >= self.t1 - self.t0:",
+         "at tau = T both leave tau at T"),
+        ("Trajectory.sample_into", "if t < starts[i]:", "if t <= starts[i]:", "segments start strictly one after "
+         "another (make_segment refuses T <= 0), so at t == starts[i] segment_at(t) finds i again"),
+        ("Waypoints.kind_to", "start_full: bool = False", "start_full: bool = True", "every caller passes "
+         "start_full"),
+        ("parse_trajectory", "if m > 1:", "if m >= 1:", "with one point np.diff(times) is empty: nothing to check"),
+        ("parse_trajectory", "dtype=float)[perm]", "dtype=None)[perm]", _FLOAT_ARGS + " (the values are checked "
+         "to be real numbers just before)"),
+        ("parse_trajectory", "dtype=float)[perm]", ", )[perm]", _FLOAT_ARGS + " (the values are checked to be "
+         "real numbers just before)"),
+        ("make_segment", "dtype=float)", "dtype=None)", _FLOAT_ARGS),
+        ("make_segment", "dtype=float)", ", )", _FLOAT_ARGS),
+        ("hold_segment", "dtype=float)", "dtype=None)", _FLOAT_ARGS),
+        ("hold_segment", "dtype=float)", ", )", _FLOAT_ARGS),
+        ("goal_tolerances", "dtype=float)", "dtype=None)", _FLOAT_ARGS + " (Tolerances holds float arrays)"),
+        ("goal_tolerances", "dtype=float)", ", )", _FLOAT_ARGS + " (Tolerances holds float arrays)"),
+        ("_check_waypoints", "(v > np.asarray(limits.dq_max)", "(v >= np.asarray(limits.dq_max)", _EXACT_LIMIT),
+        ("_check_waypoints", "(a > np.asarray(limits.ddq_max)", "(a >= np.asarray(limits.ddq_max)", _EXACT_LIMIT),
+        ("_check_motion", "np.abs(v) > vmax", "np.abs(v) >= vmax", _EXACT_LIMIT),
+        ("_check_motion", "np.abs(a) > amax", "np.abs(a) >= amax", _EXACT_LIMIT),
+        ("_check_motion", "(p < lo - span) | (p > hi + span)", "(p <= lo - span)", _EXACT_LIMIT),
+        ("_check_motion", "(p < lo - span) | (p > hi + span)", "(p >= hi + span)", _EXACT_LIMIT),
+        ("path_violation", "(np.abs(err) > lim)", "(np.abs(err) >= lim)", _EXACT_TOL_JTC),
+        ("goal_violation", "(np.abs(err) > lim)", "(np.abs(err) >= lim)", _EXACT_TOL_JTC),
+        ("rebridge", "if t_end - t < CHECK_PERIOD:", "if t_end - t <= CHECK_PERIOD:", "precision only: the first "
+         "point exactly one cycle ahead, to the last bit (t_end - t is a difference of two times)"),
     ],
 }
 

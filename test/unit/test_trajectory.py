@@ -859,8 +859,11 @@ def test_loop_sampling_reaches_the_last_segment_and_writes_the_acceleration():
     z = np.zeros(7)
     v = z.copy()
     v[4] = 0.1
-    first = tr.make_segment(0.0, (offset(0.0), z, z), 1.0, (offset(0.05, 4), v, z), tr.QUINTIC)
-    second = tr.make_segment(1.0, (offset(0.05, 4), v, z), 2.0, (offset(0.08, 4), z, z), tr.QUINTIC)
+    # cubic segments: the acceleration jumps at t = 1 (each side its own), so the sample at exactly
+    # 1.0 must come from the second segment, as state_at's does
+    first = tr.make_segment(0.0, (offset(0.0), z, z), 1.0, (offset(0.05, 4), v, z), tr.CUBIC)
+    second = tr.make_segment(1.0, (offset(0.05, 4), v, z), 2.0, (offset(0.08, 4), z, z), tr.CUBIC)
+    assert not np.allclose(first.sample(1.0)[2], second.sample(1.0)[2])
     traj = tr.Trajectory([first, second])  # the last segment moves (no hold after it)
     assert not traj.is_hold()
     p, vel, acc = np.empty(7), np.empty(7), np.full(7, np.nan)
