@@ -203,6 +203,14 @@ _EXACT_LIMIT = ("precision only: a value exactly equal to the limit (times 1 + 1
                 "slack), to the last bit, is accepted by one and refused by the other")
 _EXACT_TOL_JTC = ("precision only: an error exactly equal to the tolerance, to the last bit, is a violation for one "
                   "and not the other")
+_TINY_ACCELERATION = ("precision only: the branch is taken when |a| is at most machine epsilon (2.2e-16), where "
+                      "v + a dt, v - a dt and v + a / dt differ by under 3e-13")
+_GAIN_ONE = ("the gain is 1 exactly (filter off) or below 1 (fci.filter_gain); at 1 the filter gives T_last + "
+             "(T_cmd - T_last) and exp(log(R_cmd R_last^T)) R_last, the command to rounding")
+_LOG_3X3 = "rotation_log reads the upper 3x3 block only (the extra row of a 4x3 product is never read)"
+_TINY_ROTATION = ("precision only: below 1e-9 rad the coefficients change R by under 1e-9 * |w| (a = 1 and b = 1/2 "
+                  "are the limits of sin(t)/t and (1 - cos t)/t^2)")
+_NOT_POSE = "_commit only asks whether mode is POSE_MODE (the start-pose check): None is not, like VELOCITY_MODE"
 _DEADLINE_AGAIN = ("the caller checks the deadline again before any further attempt, so a descent that ran out of "
                    "time ends the solve as TIMED_OUT whatever flag it returned")
 _INFOS_HAVE_NAMES = ("the stop list holds ControllerInfo objects (RobotHW.do_switch; the manager passes its infos), "
@@ -384,6 +392,43 @@ EQUIVALENT: dict = {
         ("check_cartesian_command", "nv[1] <= lr[0]", "nv[1] < lr[0]", _FAST_PATH),
         ("check_cartesian_command", "na[1] <= lr[1]", "na[1] < lr[1]", _FAST_PATH),
         ("check_cartesian_command", "nj[1] <= lr[2]", "nj[1] < lr[2]", _FAST_PATH),
+        ("check_cartesian_command", "if not n <= limit:", "if not n < limit:", _EXACT_LIMIT),
+        ("check_frame", "> 1e-9:", ">= 1e-9:", _EXACT_LIMIT),
+        ("check_frame", "if err > 1e-6:", "if err >= 1e-6:", _EXACT_LIMIT),
+        ("check_frame", "if det <= 0.0:", "if det < 0.0:", "R passed the orthonormality check just before: its "
+         "determinant is within 1e-5 of +1 or -1, never 0"),
+        ("_limit_vector", "if jn > J:", "if jn >= J:", _EXACT_LIMIT),
+        ("_limit_vector", "if en > J:", "if en >= J:", _EXACT_LIMIT),
+        ("_limit_vector", "if an <= _EPS:", "if an < _EPS:", _TINY_ACCELERATION),
+        ("_limit_vector", "return [v0 + a0 * dt, v1 + a1 * dt, v2 + a2 * dt]", "", _TINY_ACCELERATION),
+        ("limit_rate_cartesian_velocity", "_limit_vector(v_cmd[:3], v_last[:3], a_last[:3]", "[:4]",
+         "_limit_vector reads elements 0 to 2 only"),
+        ("limit_rate_cartesian_velocity", "dtype=float", "dtype=None", _FLOAT_ARGS),
+        ("limit_rate_cartesian_velocity", "dtype=float", ", )", _FLOAT_ARGS),
+        ("lowpass_pose", "if gain >= 1.0:", "if gain > 1.0:", _GAIN_ONE),
+        ("lowpass_pose", "if gain >= 1.0:", "if gain >= 2.0:", _GAIN_ONE),
+        ("lowpass_pose", "dtype=float)", "dtype=None)", _FLOAT_ARGS),
+        ("lowpass_pose", "dtype=float)", "T_cmd, )", _FLOAT_ARGS),
+        ("lowpass_pose", "T_cmd[:3, :3] @ T_last[:3, :3].T", "[:4, :3]", _LOG_3X3),
+        ("pose_error", "T_target[:3, :3] @ T[:3, :3].T", "[:4, :3]", _LOG_3X3),
+        ("rotation_exp", "if th2 < 1e-18:", "if th2 <= 1e-18:", _TINY_ROTATION),
+        ("rotation_exp", "a, b = 1.0, 0.5", "a, b = 2.0, 0.5", _TINY_ROTATION),
+        ("rotation_exp", "a, b = 1.0, 0.5", "a, b = 1.0, 1.5", _TINY_ROTATION),
+        ("CartesianCommandProcessor._commit", "_norm(d[:3]) > vt", "_norm(d[:3]) >= vt", _EXACT_LIMIT),
+        ("CartesianCommandProcessor._commit", "_norm(d[3:]) > vr", "_norm(d[3:]) >= vr", _EXACT_LIMIT),
+        ("CartesianCommandProcessor._elbow_sample", "hi if target > hi else lo", "hi if target >= hi else lo",
+         "target == hi is inside the range, so never reported: only its side of the range matters"),
+        ("CartesianCommandProcessor._elbow_sample", "if not abs(x) <= limit:", "if not abs(x) < limit:",
+         _EXACT_LIMIT),
+        ("CartesianCommandProcessor.extrapolate", "self._commit(VELOCITY_MODE,", "self._commit(None,", _NOT_POSE),
+        ("CartesianCommandProcessor.process_velocity", "self._commit(VELOCITY_MODE,", "self._commit(None,",
+         _NOT_POSE),
+        ("CartesianCommandProcessor.process_pose", 'order="F")', 'order="f")', "numpy takes the order's letter "
+         "in either case"),
+        ("CartesianCommandProcessor.__init__", "self.last_violations: list = []", "", "reset(), called at the "
+         "end of __init__, sets it again"),
+        ("CartesianCommandProcessor.__init__", "self.consecutive_lost = 0", "", "reset(), called at the end of "
+         "__init__, sets it again"),
     ],
     "collision": [
         ("CollisionDetector.__init__", "self._contact = False", "", _CONTACT_HINT),

@@ -528,3 +528,124 @@ def test_a_first_pose_too_far_from_the_start_is_refused_with_the_distances(jump,
                            f"the start pose; at most 2 mm and {math.degrees(2.5e-3):.4g} deg in one cycle "
                            f"({fc.FLAG_START_POSE})")
     np.testing.assert_array_equal(p.pose, T)  # not committed
+
+
+# -- edges found by mutation testing (2026-12-25) ----------------------------------------------------
+
+def test_the_jerk_is_clipped_by_its_norm_keeping_its_direction():
+    # far from the velocity sphere and the acceleration bound: only the jerk clip acts, so the new
+    # acceleration is a_last + J dt along the commanded jerk, each component on its own
+    V, A, J = 2.0, 13.0, 6500.0
+    v_last = np.array([0.1, 0.2, -0.1])
+    a_last = np.array([1.0, -2.0, 0.5])
+    v_cmd = v_last + np.array([5.0, 3.0, -4.0]) * DT
+    jerk = ((v_cmd - v_last) / DT - a_last) / DT
+    assert np.linalg.norm(jerk) > J
+    a_new = a_last + jerk / np.linalg.norm(jerk) * J * DT
+    got = fc._limit_vector(v_cmd, v_last, a_last, V, A, J, DT)
+    np.testing.assert_allclose(got, v_last + a_new * DT, rtol=0, atol=1e-15)
+    # under the jerk limit the command is reached exactly
+    v_cmd = v_last + (a_last + np.array([0.5, -0.3, 0.2])) * DT
+    np.testing.assert_allclose(fc._limit_vector(v_cmd, v_last, a_last, V, A, J, DT), v_cmd, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("angle, refused", [(2.2e-3, False), (3.0e-3, True)])
+def test_a_first_pose_rotated_about_x_is_judged_by_the_rotation_limit(angle, refused):
+    # 2.2 mrad about x: over the 2 mm of translation but inside the 2.5 mrad of rotation per cycle
+    # (unfiltered and unlimited, a step from rest breaks the acceleration limit: that is checked
+    # only once the start pose is accepted)
+    p, T = processor(rate_limiting=False, cutoff_frequency=1000.0)
+    T2 = T.copy()
+    T2[:3, :3] = fc.rotation_exp(np.array([angle, 0.0, 0.0])) @ T[:3, :3]
+    T2[1, 3] += 1e-3
+    p.process_pose(T2)
+    flags = [x.flag for x in p.last_violations]
+    if not refused:
+        assert fc.FLAG_START_POSE not in flags and fc.FLAG_ACCELERATION in flags
+        return
+    (x,) = p.last_violations
+    assert x.flag == fc.FLAG_START_POSE and x.value == pytest.approx(1e-3, abs=1e-12)
+    assert x.message().startswith(f"first commanded pose is 1 mm and {math.degrees(angle):.4g} deg from the start")
+
+
+def test_velocity_violation_messages_name_the_part_and_units():
+    assert fc.CartesianViolation("translation", "velocity", 2.5, 2.0, fc.FLAG_VELOCITY).message() == (
+        f"commanded translational velocity 2.5 m/s exceeds limit 2 m/s ({fc.FLAG_VELOCITY})")
+    assert fc.CartesianViolation("elbow", "velocity", 3.0, 2.175, fc.FLAG_ELBOW_LIMIT).message() == (
+        f"commanded elbow velocity 3 rad/s exceeds limit 2.175 rad/s ({fc.FLAG_ELBOW_LIMIT})")
+
+
+def test_the_elbow_may_be_commanded_onto_joint_3s_bounds():
+    for bound in (-2.8973, 2.8973):
+        p, _ = processor(rate_limiting=False, cutoff_frequency=1000.0)
+        p.reset(p.pose, (bound - math.copysign(1e-9, bound), -1.0))
+        p.process_velocity(np.zeros(6), elbow=(bound, -1.0))
+        assert p.last_violations == [] and p.elbow[0] == bound
+
+
+def test_a_velocity_command_moves_the_elbow_it_gives():
+    p, _ = processor(rate_limiting=False, cutoff_frequency=1000.0)
+    p.process_velocity(np.zeros(6), elbow=(1e-8, -1.0))
+    assert p.last_violations == [] and p.elbow[0] == 1e-8
+    assert p.delbow[0] == pytest.approx(1e-5, rel=1e-9)
+
+
+def test_a_lost_packet_keeps_the_acceleration_and_a_command_resets_the_count():
+    p, T = processor()
+    for _ in range(5):
+        p.process_velocity([0.5, 0, 0, 0, 0, 0.5])
+    twist, acc = p.twist.copy(), p.acceleration.copy()
+    assert abs(acc[0]) > 1.0
+    p.extrapolate()
+    np.testing.assert_allclose(p.twist, twist + acc * DT, rtol=0, atol=1e-15)
+    p.extrapolate()
+    assert p.consecutive_lost == 2
+    p.process_pose(p.pose)
+    assert p.consecutive_lost == 0
+    p.extrapolate()
+    assert p.consecutive_lost == 1
+    p.reset(T, (0.0, -1.0))
+    assert p.consecutive_lost == 0
+    p.extrapolate()
+    assert p.consecutive_lost == 1
+    assert fc.CartesianCommandProcessor().consecutive_lost == 0
+
+
+def test_an_invalid_frame_is_reported_as_such_and_not_committed_with_rate_limiting_on():
+    p, T = processor()
+    bad = T.copy()
+    bad[:3, :3] = np.diag([1.0, 1.0, -1.0])  # a reflection: orthonormal, det -1
+    p.process_pose(bad)
+    (x,) = p.last_violations
+    assert x.flag == fc.FLAG_INVALID_FRAME and "reflection" in x.message()
+    np.testing.assert_array_equal(p.pose, T)
+    p.process_pose(T)
+    assert p.last_violations == []
+
+
+def test_the_processor_limits_at_its_own_period():
+    # at 2 ms per cycle the first step of a rate-limited velocity command from rest is J dt^2
+    p2, _ = processor(dt=2e-3)
+    p1, _ = processor(dt=1e-3)
+    for p in (p1, p2):
+        p.process_velocity([1.0, 0, 0, 0, 0, 0])
+        assert p.last_violations == []
+    (_, A1, J1), (_, A2, J2) = LIM.effective(1e-3).translation, LIM.effective(2e-3).translation
+    first1, first2 = min(J1 * 1e-3, A1) * 1e-3, min(J2 * 2e-3, A2) * 2e-3
+    assert first2 > 3 * first1
+    assert p1.twist[0] == pytest.approx(first1, rel=1e-9)
+    assert p2.twist[0] == pytest.approx(first2, rel=1e-9)
+    # and a pose command the same way
+    q2, T = processor(dt=2e-3)
+    T2 = T.copy()
+    T2[0, 3] += 1e-4
+    q2.process_pose(T2)
+    assert q2.last_violations == [] and q2.twist[0] == pytest.approx(first2, rel=1e-9)
+
+
+def test_lowpass_pose_returns_a_homogeneous_4x4():
+    rng = np.random.default_rng(11)
+    T0, T1 = random_pose(rng), random_pose(rng)
+    out = fc.lowpass_pose(T1, T0, 0.3)
+    assert out.shape == (4, 4)
+    np.testing.assert_array_equal(out[3], [0.0, 0.0, 0.0, 1.0])
