@@ -573,6 +573,10 @@ EQUIVALENT: dict = {
          "_ro_int whatever this array's dtype, and a float count compares the same"),
         ("_ro_int", "dtype=np.int64", "np.array(values, ", "values is the table's int64 array: the copy is int64 "
          "without the dtype too"),
+        ("_numbers", "if type(x) is float:", "if type(None) is float:", "the fast path only skips work: a float "
+         "passes the full check too, and float(x) of a float is x"),
+        ("_speed_problem", "if 0.0 < x < MIN_SPEED:", "if 0.0 < x <= MIN_SPEED:", "x == MIN_SPEED passes the "
+         "range check before: this line is not reached with it"),
     ],
     "controller_manager": [
         ("_SwitchRequest.__init__", 'self.reason = ""', "self.reason = ", "reason is read only after _withdraw "

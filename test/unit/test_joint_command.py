@@ -405,3 +405,84 @@ def test_velocity_commands_exactly_on_their_bounds_are_accepted():
     for v, d in ((0.001, 0.001), (-0.001, 300.0), (2.175, 1.0), (-2.175, 300.0), (0.0, 0.001)):
         goal = parse_velocity_command(JointState(name=J1, position=[d], velocity=[v]))
         assert goal.velocities.tolist() == [v] and goal.durations.tolist() == [d]
+
+
+# -- the rest of the causes and texts (mutation survivors of joint_command, second pass) -------------
+
+HI1 = float(FCI_LIMITS.q_max[0]) - GOAL_LIMIT_MARGIN
+LO1 = float(FCI_LIMITS.q_min[0]) + GOAL_LIMIT_MARGIN
+
+
+@pytest.mark.parametrize("parse, fields, cause, text", [
+    (parse_position_command, dict(name="panda_joint1", position=[0.0]), "name not an array",
+     "name must be an array, got str"),
+    (parse_position_command, dict(name=J1 * 65, position=[0.0] * 65), "name too long",
+     "name has 65 entries; a Panda has 7 joints"),
+    (parse_position_command, dict(name=J1, position=["0.5"]), "position not a number",
+     "position[0] is not a number: '0.5'"),
+    (parse_position_command, dict(name=J1, position=[10 ** 400]), "position not a number",
+     f"position[0] is not a number: {10 ** 400!r}"),
+    (parse_position_command, dict(name=J1, position=[0.0, 0.1]), "position length differs from name",
+     "position has 2 entries but name has 1"),
+    (parse_velocity_command, dict(name=J1, position=[1.0, 2.0], velocity=[0.1]), "position length differs from name",
+     "position (the durations) has 2 entries but name has 1"),
+    (parse_position_command, dict(name=J1, position=[0.1], velocity=[1e-4]), "speed below the smallest useful speed",
+     "panda_joint1 speed 0.0001 rad/s is below the smallest useful speed 0.001 rad/s"),
+    (parse_position_command, dict(name=J1, position=[0.1], velocity=[0.001 - 1e-10]),
+     "speed below the smallest useful speed",
+     "panda_joint1 speed 0.0009999999 rad/s is below the smallest useful speed 0.001 rad/s"),
+    (parse_position_command, dict(name=J1, position=[0.1], velocity=[0.0]), "speed out of range",
+     "panda_joint1 speed 0 rad/s is not in [0.001, 2.175]"),
+    (parse_position_command, dict(name=J1, position=[0.1], velocity=[2.175 + 1e-7]), "speed out of range",
+     "panda_joint1 speed 2.1750000999999997 rad/s is not in [0.001, 2.175]"),
+    (parse_position_command, dict(name=J1, position=[0.1], velocity=[-0.5]),
+     "negative speed: a velocity command?; speed out of range",
+     "panda_joint1 speed -0.5 rad/s is not in [0.001, 2.175]; a negative speed: is this a velocity command (for "
+     "the velocity controller)?"),
+    (parse_position_command, dict(name=J1, position=[math.nan], velocity=[0.1]), "goal not finite",
+     "panda_joint1 goal is nan"),
+    (parse_position_command, dict(name=J1, position=[HI1 + 1e-12], velocity=[0.1]), "goal outside the limits",
+     f"panda_joint1 goal {HI1 + 1e-12!r} rad is outside [{LO1:.6g}, {HI1:.6g}] (its FCI limits less 0.0001 rad)"),
+    (parse_position_command, dict(name=J1, position=[LO1 - 1e-12], velocity=[0.1]), "goal outside the limits",
+     f"panda_joint1 goal {LO1 - 1e-12!r} rad is outside [{LO1:.6g}, {HI1:.6g}] (its FCI limits less 0.0001 rad)"),
+    (parse_velocity_command, dict(name=J1, position=[1.0], velocity=[0.001 - 1e-10]),
+     "velocity below the smallest useful speed",
+     "panda_joint1 velocity 0.0009999999 rad/s is below the smallest useful speed 0.001 rad/s (0 stops the joint)"),
+    (parse_velocity_command, dict(name=J1, position=[1.0], velocity=[-(0.001 - 1e-10)]),
+     "velocity below the smallest useful speed",
+     "panda_joint1 velocity -0.0009999999 rad/s is below the smallest useful speed 0.001 rad/s (0 stops the joint)"),
+])
+def test_each_remaining_rejection_has_its_cause_and_text_word_for_word(parse, fields, cause, text):
+    with pytest.raises(CommandError) as e:
+        parse(JointState(**fields))
+    assert (e.value.cause, str(e.value)) == (cause, text)
+
+
+def test_a_message_without_the_fields_is_not_a_joint_state():
+    with pytest.raises(CommandError) as e:
+        parse_position_command(object())
+    assert e.value.cause == "not a JointState"
+    assert str(e.value) == "message has no 'name' field (expected a sensor_msgs/JointState)"
+
+
+def test_a_refusal_without_its_own_cause_is_grouped_by_its_message():
+    with pytest.raises(CommandError) as e:
+        parse_position_command(tagged(VELOCITY_COMMAND_TAG, J1, [1.0], [0.1]))
+    assert e.value.cause == str(e.value) and str(e.value).startswith("this is a velocity command")
+    assert CommandError("plain").cause == "plain"
+
+
+def test_the_smallest_useful_speed_itself_is_a_speed():
+    goal = parse_position_command(JointState(name=J1, position=[0.1], velocity=[0.001]))
+    assert goal.speeds.tolist() == [0.001]
+
+
+def test_command_tag_is_the_frame_id_string_or_nothing():
+    from types import SimpleNamespace as NS
+
+    from franka_robot_controller_pi.controllers.joint_command import command_tag
+
+    assert command_tag(tagged(POSITION_GOAL_TAG, J1, [0.1], [0.1])) == POSITION_GOAL_TAG
+    assert command_tag(NS(name=J1)) == ""  # no header
+    assert command_tag(NS(header=NS())) == ""  # a header without frame_id
+    assert command_tag(NS(header=NS(frame_id=5))) == ""  # not a string

@@ -160,9 +160,11 @@ def _same_length(label: str, values: list, names: tuple) -> None:
 
 def _fmt(x: float, *bounds: float) -> str:
     """``x`` with 6 significant digits, or every digit needed when 6 would make it look equal to
-    one of ``bounds`` (300.0001 is not shown as 300 next to a bound of 300)."""
+    one of ``bounds`` as it is or as a message shows it, with 6 digits (300.0001 is not shown as
+    300 next to a bound of 300, nor 2.8972000001 as 2.8972 next to a bound of 2.8971999999999998)."""
     text = f"{x:.6g}"
-    if any(float(text) == b for b in bounds) and x not in bounds:
+    shown = float(text)
+    if x not in bounds and any(shown == b or shown == float(f"{b:.6g}") for b in bounds):
         text = repr(float(x))
     return text
 
