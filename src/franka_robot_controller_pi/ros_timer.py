@@ -28,6 +28,10 @@ log = logging.getLogger("rosout")
 MAX_WAIT_S = 0.1
 #: A failing callback is logged at most once per this many wall seconds.
 ERROR_LOG_PERIOD_S = 60.0
+#: A firing due less than this (s) from now is fired now: ROS time read from /clock is on a
+#: nanosecond grid, the due times are float sums, and a wait for the last fraction of a
+#: nanosecond would wait for the next /clock message instead.
+DUE_SLACK_S = 1e-6
 
 
 class TimerEvent:
@@ -44,20 +48,24 @@ class TimerEvent:
         self.last_duration = last_duration
 
 
-def _rospy_clock():
-    """(now, wait): ROS time in float seconds, and a wait of at most ``s`` wall seconds that ends
-    early when a new /clock message arrives (rospy notifies its time condition on each)."""
+def _rospy_clock(rostime=None):
+    """(now, wait, is_shutdown) of rospy.  ``wait(s)``: ``s`` seconds of ROS time still to go.  On
+    the wall clock that is a sleep of ``s``; in simulated time ``s`` says nothing about wall time,
+    so it waits for the next /clock message (rospy notifies its time condition on each), at most
+    MAX_WAIT_S wall seconds, whatever ``s`` is.  (Using ``s`` as the wall timeout made a timer spin
+    through near-zero waits until the next /clock, or for good when /clock stopped.)"""
+    if rostime is None:
+        from rospy import rostime
     import rospy
-    from rospy import rostime
 
     cond = rostime.get_rostime_cond()
 
     def wait(s: float) -> None:
         if rostime.is_wallclock():
-            _time.sleep(s)
+            _time.sleep(max(s, 0.0))
             return
         with cond:
-            cond.wait(s)
+            cond.wait(MAX_WAIT_S)
 
     return rospy.get_time, wait, rospy.is_shutdown
 
@@ -81,6 +89,7 @@ class JumpProofTimer:
         self.jumps = 0
         self.errors = 0
         self._last_error_log = -math.inf
+        self._errors_logged = 0
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         if start:
             self._thread.start()
@@ -114,7 +123,7 @@ class JumpProofTimer:
                 since, due = now, now + self.period
                 last_fired = last_expected = last_duration = None
                 continue
-            if now < due:
+            if now < due - DUE_SLACK_S:
                 self._wait(min(MAX_WAIT_S, due - now))
                 continue
             if self._stopped():
@@ -126,9 +135,11 @@ class JumpProofTimer:
             except Exception as exc:  # noqa: BLE001 - a timer that dies silently is the fault fixed here
                 self.errors += 1
                 if started - self._last_error_log >= ERROR_LOG_PERIOD_S:
-                    self._last_error_log = started
-                    log.error("%s: callback failed (%s: %s); the timer goes on", self._thread.name,
-                              type(exc).__name__, exc)
+                    more = self.errors - self._errors_logged - 1
+                    self._last_error_log, self._errors_logged = started, self.errors
+                    log.error("%s: callback failed (%s: %s)%s; the timer goes on", self._thread.name,
+                              type(exc).__name__, exc, f" ({more} more since the last report)" if more else "",
+                              exc_info=self.errors == 1)
             self.fired += 1
             last_duration = _time.monotonic() - started
             last_expected, last_fired, since = due, now, now
@@ -140,10 +151,12 @@ class JumpProofTimer:
 def survive_time_jumps(action_server, name: str = "action_status") -> None:
     """Replace an actionlib ``ActionServer``'s status timer (a rospy.Timer, which dies when ROS
     time moves backwards) by a :class:`JumpProofTimer` of the same period.  Call after
-    ``start()``, which creates the timer; ``stop()`` still shuts it down."""
+    ``start()``, which creates the timer (none when ``actionlib_status_frequency`` is 0 or less:
+    then nothing is done); ``stop()`` still shuts it down."""
     old = getattr(action_server, "status_timer", None)
     if old is None:
-        raise RuntimeError("survive_time_jumps: the action server has no status timer yet (call it after start())")
+        # not started yet, or status publishing is off (actionlib_status_frequency <= 0): no timer
+        return
     old.shutdown()
     period = old._period.to_sec() if hasattr(old, "_period") else float(old.period)
     action_server.status_timer = JumpProofTimer(period, action_server.publish_status_async, name=name)

@@ -117,8 +117,10 @@ class FaultsTest(unittest.TestCase):
 
     # -- ROS time moves backwards -------------------------------------------------------------
     def test_2_time_moving_backwards_kills_no_timer(self):
-        # rospy.Timer dies of a jump back (actionlib's status timers), and even with reset=True of
-        # one back to near zero while it is overdue ("time values must be positive"): both jumps
+        # rospy.Timer dies of a jump back (actionlib's status timers: this is certain), and even with
+        # reset=True of one back to near zero while it is overdue ("time values must be positive":
+        # a race the bursts make likely, not certain; test_ros_timer reproduces it deterministically).
+        # The marker's updates count both keep-alives (its server's own and the follower's).
         watched = {name: Latest(topic, msg_type) for name, topic, msg_type in (
             ("franka_control's error_recovery status", "/franka_control/error_recovery/status", GoalStatusArray),
             ("franka_gripper's move status", "/franka_gripper/move/status", GoalStatusArray),

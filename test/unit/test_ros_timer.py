@@ -210,9 +210,11 @@ def test_survive_time_jumps_replaces_the_status_timer(monkeypatch):
     assert server.published == 1
 
 
-def test_survive_time_jumps_before_start_says_so():
-    with pytest.raises(RuntimeError, match="no status timer yet"):
-        survive_time_jumps(_Server(None))
+def test_survive_time_jumps_leaves_a_server_without_status_timer_alone():
+    # actionlib makes no status timer when actionlib_status_frequency <= 0 (or before start())
+    server = _Server(None)
+    survive_time_jumps(server)
+    assert server.status_timer is None
 
 
 def test_rounding_of_float_times_is_never_taken_for_a_jump():
@@ -223,3 +225,101 @@ def test_rounding_of_float_times_is_never_taken_for_a_jump():
     assert timer.fired == 1000 and timer.jumps == 0
     assert clock.t == pytest.approx(1234.5678 + 100.0, abs=1e-6)
     assert len(clock.waits) <= 2 * 1000
+
+
+class GridClock:
+    """/clock as rospy delivers it: time moves only when a message arrives (here: on each wait,
+    one 10 ms message), and reads a hair below the grid (a float second from integer nanoseconds)."""
+
+    def __init__(self):
+        self.ticks = 0
+        self.waits = 0
+
+    def now(self):
+        return self.ticks * 0.01 - 3e-10
+
+    def wait(self, s):
+        self.waits += 1
+        self.ticks += 1
+
+    def clock(self):
+        return self.now, self.wait, lambda: False
+
+
+def test_a_firing_a_hair_ahead_on_the_clock_grid_is_not_waited_for():
+    # every 50 ms of simulated time is five /clock messages: five waits per firing, each firing on
+    # its message (waiting for "the last 3e-10 s" would wait for the next message, 10 ms late)
+    clock = GridClock()
+    fired_at = []
+    timer = run(0.05, lambda e: fired_at.append(clock.ticks), clock, n_max=20)
+    assert timer.fired == 20
+    assert fired_at == [5 * (k + 1) for k in range(20)]
+    assert clock.waits == 100
+
+
+class _Cond:
+    def __init__(self):
+        self.timeouts = []
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def wait(self, timeout):
+        self.timeouts.append(timeout)
+
+
+class _Rostime:
+    def __init__(self, wallclock):
+        self.wallclock = wallclock
+        self.cond = _Cond()
+
+    def is_wallclock(self):
+        return self.wallclock
+
+    def get_rostime_cond(self):
+        return self.cond
+
+
+def test_in_simulated_time_a_wait_is_for_the_next_clock_message_however_short(monkeypatch):
+    # a wait of "1e-12 s of ROS time" used as a wall timeout returned at once: the timer spun
+    # until the next /clock message, and for good once /clock stopped
+    rostime = _Rostime(wallclock=False)
+    _now, wait, _shutdown = ros_timer._rospy_clock(rostime)
+    for s in (1e-12, 0.03, 5.0):
+        wait(s)
+    assert rostime.cond.timeouts == [ros_timer.MAX_WAIT_S] * 3
+
+
+def test_on_the_wall_clock_a_wait_sleeps_the_time_left(monkeypatch):
+    slept = []
+    monkeypatch.setattr(ros_timer._time, "sleep", slept.append)
+    rostime = _Rostime(wallclock=True)
+    _now, wait, _shutdown = ros_timer._rospy_clock(rostime)
+    wait(0.03)
+    wait(-1e-9)
+    assert slept == [0.03, 0.0] and rostime.cond.timeouts == []
+
+
+def test_the_rospy_fault_this_module_works_around(monkeypatch):
+    """rospy.Timer(reset=True)'s Rate.sleep dies of a jump back to near zero while overdue (if rospy
+    is ever fixed, this fails: JumpProofTimer may then give way to rospy.Timer)."""
+    import genpy
+    import rospy
+    from rospy import timer as rospy_timer
+
+    times = iter([genpy.Time(30, 0), genpy.Time(30, 500_000_000), genpy.Time(0, 1_000_000)])
+    last = [genpy.Time(30, 0)]
+
+    def get_rostime():
+        last[0] = next(times, last[0])
+        return rospy.Time(last[0].secs, last[0].nsecs)
+
+    monkeypatch.setattr(rospy.rostime, "get_rostime", get_rostime)
+    monkeypatch.setattr(rospy.rostime, "is_wallclock", lambda: False)
+    rate = rospy_timer.Rate(5.0, reset=True)  # last_time 30 s
+    # 30.5 s: overdue by 0.3 s, so it sleeps -0.3 s from the time it reads next: 0.001 s
+    with pytest.raises(TypeError, match="time values must be positive"):
+        rate.sleep()

@@ -300,8 +300,11 @@ class FollowMarkerNode:
         # rospy.Timer does not, even with reset=True (ros_timer's docstring says why)
         self._timer = JumpProofTimer(1.0 / float(rate), self._on_timer, name="follow_marker")
         if self._server is not None:
-            # the marker server's own keep-alive is such a rospy.Timer: one that survives beside it
-            # (a second keep-alive is harmless), so RViz does not lose the marker after a jump
+            # the marker server's own keep-alive is such a rospy.Timer (not kept, so it cannot be
+            # replaced): one that survives beside it, so RViz does not lose the marker after a jump.
+            # Two keep-alives a period are empty updates; they make interactive_markers' own race
+            # (keepAlive reads seq_num outside applyChanges' lock) twice as likely, which a client
+            # answers by asking for the markers again.
             self._keep_alive = JumpProofTimer(0.5, self._server.keepAlive, name="follow_marker_keep_alive")
         rospy.loginfo(
             "follow_marker: targets from %s%s, commands on %s at %.1f deg/s after %.2f s settle",
