@@ -695,6 +695,22 @@ EQUIVALENT: dict = {
         ("goal_violation", "(np.abs(err) > lim)", "(np.abs(err) >= lim)", _EXACT_TOL_JTC),
         ("rebridge", "if t_end - t < CHECK_PERIOD:", "if t_end - t <= CHECK_PERIOD:", "precision only: the first "
          "point exactly one cycle ahead, to the last bit (t_end - t is a difference of two times)"),
+        ("rebridge", "lambda k: _where(k, first, first + 1))", "_where(k, first, ", "rebridge checks one "
+         "segment, k = 0, whose label (from the current state) does not use m"),
+        ("stop_trajectory", "dtype=float)", "dtype=None)", _FLOAT_ARGS),
+        ("stop_trajectory", "dtype=float)", ", )", _FLOAT_ARGS),
+        ("stop_trajectory", "np.max(np.abs(v)) < 1e-9", "np.max(np.abs(v)) <= 1e-9", _EXACT_LIMIT),
+        ("stop_trajectory", "np.max(np.abs(a)) < 1e-9", "np.max(np.abs(a)) <= 1e-9", _EXACT_LIMIT),
+        ("stop_trajectory", "zero = np.zeros_like(p)", "np.zeros_like(None)", "np.zeros_like(None) is a 0-d zero, "
+         "which make_segment broadcasts like the zero vector"),
+        ("stop_trajectory", "last, rising = math.inf, 0", "last, rising = math.inf, 1", "the first step sets rising "
+         "again (no violation is above math.inf), so its start value is never used"),
+        ("stop_trajectory", "/ (taus[1] - taus[0])", "/ (taus[1] + taus[0])", "taus[0] is 0"),
+        ("stop_trajectory", "worst < best[0]:", "worst <= best[0]:", "precision only: two durations' violations "
+         "equal to the last bit"),
+        ("stop_trajectory", "if worst <= 1.0:", "if worst < 1.0:", _EXACT_LIMIT),
+        ("stop_trajectory", "if worst > last else 0", "if worst >= last else 0", "precision only: two durations' "
+         "violations equal to the last bit"),
     ],
 }
 

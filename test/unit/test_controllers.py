@@ -784,3 +784,18 @@ def test_config_loads_every_controller_through_the_manager():
     assert cm.get_controller("joint_position_example_controller_pi").state == ControllerState.ABORTED
     assert cm.get_controller("franka_state_controller").is_running()
     assert switch([], ["franka_state_controller"]).ok
+
+
+def test_within_tolerance_is_every_joint_inclusive_and_never_for_nan():
+    from types import SimpleNamespace as NS
+
+    from franka_robot_controller_pi.controllers.base import PositionGoalController
+
+    c = NS(goal_tolerance=1e-3)
+    within = PositionGoalController.within_tolerance
+    goal = np.zeros(7)
+    assert within(c, goal, np.full(7, 1e-3))  # on the tolerance: within
+    assert not within(c, goal, np.array([0, 0, 0, 0, 0, 0, 1.1e-3]))
+    assert not within(c, goal, np.array([0, 0, -1.1e-3, 0, 0, 0, 0]))
+    assert not within(c, goal, np.array([0, 0, np.nan, 0, 0, 0, 0]))
+    assert within(c, goal, goal)

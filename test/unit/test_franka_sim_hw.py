@@ -1410,3 +1410,16 @@ def test_combined_control_adds_the_torque_to_gravity_and_reports_the_generators_
     rs = hw.robot_state
     assert rs.dq_d[0] > 0.0 and rs.q_d[0] > base[0] + 0.05  # the generator's sample
     assert rs.q[6] > base[6] + 0.01 and rs.dq[6] > 0.05  # the torque turned joint 7 forward
+
+
+def test_all_below_is_strict_or_inclusive_and_false_for_nan():
+    from franka_robot_controller_pi.hardware.franka_sim_hw import _all_below
+
+    assert _all_below([0.1, -0.2, 0.0], 0.3)
+    assert not _all_below([0.1, -0.3, 0.0], 0.3)  # strict: on the bound is not below
+    assert _all_below([0.1, -0.3, 0.3], 0.3, inclusive=True)
+    assert not _all_below([0.1, 0.30000001], 0.3, inclusive=True)
+    assert not _all_below([0.1, -0.4], 0.3, inclusive=True)
+    for inclusive in (False, True):
+        assert not _all_below([0.0, float("nan")], 0.3, inclusive=inclusive)
+        assert _all_below([], 0.3, inclusive=inclusive)

@@ -620,17 +620,62 @@ def test_which_last_points_need_a_braking_tail():
     assert traj.segments[-1].kind == tr.HOLD and traj.end_time == pytest.approx(2.0)
 
 
-def test_a_cubic_end_brakes_from_zero_acceleration_even_with_accelerations_before():
-    # the last segment is cubic (its point has no accelerations): the tail starts at a = 0
+def test_a_cubic_end_brakes_from_zero_acceleration_even_with_accelerations_given_at_the_end():
+    # the last point has accelerations but the one before has none: the last segment is cubic, and
+    # its end acceleration (and the tail's start) is 0, not the acceleration given
     z = np.zeros(7)
     v = z.copy()
     v[0] = 0.2
     a = z.copy()
     a[0] = 1.0
-    traj = build([point(1.0, offset(0.1, 0), v, a), point(2.0, offset(0.35, 0), v)]).trajectory
+    traj = build([point(1.0, offset(0.1, 0), v), point(2.0, offset(0.35, 0), v, a)]).trajectory
     assert traj.segments[traj.bridge[0] + 1].kind == tr.CUBIC
     np.testing.assert_allclose(traj.state_at(2.0 + 1e-9)[1], v, atol=1e-6)
     np.testing.assert_allclose(traj.state_at(2.0 + 1e-9)[2], 0.0, atol=1e-5)
+
+
+def test_the_braking_tail_starts_from_the_last_point_not_the_one_before():
+    z = np.zeros(7)
+    v1, v2 = z.copy(), z.copy()
+    v1[0], v2[0] = 0.1, 0.3
+    a1, a2 = z.copy(), z.copy()
+    a1[0], a2[0] = -0.5, 0.8
+    # quintic to the end: the tail starts at the last point's velocity and acceleration
+    traj = build([point(1.0, offset(0.1, 0), v1, a1), point(2.0, offset(0.35, 0), v2, a2)]).trajectory
+    after = traj.state_at(2.0 + 1e-9)
+    np.testing.assert_allclose(after[1], v2, atol=1e-6)
+    np.testing.assert_allclose(after[2], a2, atol=1e-5)
+    assert traj.end_time > 2.0 and not traj.state_at(traj.end_time + 1.0)[1].any()
+    # the point before at rest, the last moving: a tail
+    traj = build([point(1.0, offset(0.1, 0), z, z), point(2.0, offset(0.3, 0), v2, z)]).trajectory
+    assert traj.end_time > 2.0 and traj.state_at(2.0 + 1e-3)[1][0] > 0.0
+    # the point before at rest, the last at rest but accelerating: a tail
+    traj = build([point(1.0, offset(0.1, 0), z, z), point(2.0, offset(0.3, 0), z, a2)]).trajectory
+    assert traj.end_time > 2.0
+    np.testing.assert_allclose(traj.state_at(2.0 + 1e-9)[2], a2, atol=1e-5)
+
+
+def test_every_joint_moving_at_the_end_brakes_too():
+    # velocities that are all nonzero (no joint at rest), and all 1 rad/s: a tail
+    for vel in (np.full(7, 0.05), np.ones(7)):
+        traj = build([point(2.0, np.array(START_POSE) + vel * 0.5, vel)]).trajectory
+        assert traj.end_time > 2.0
+        np.testing.assert_allclose(traj.state_at(2.0)[1], vel, atol=1e-9)
+    acc = np.full(7, 0.4)
+    traj = build([point(2.0, offset(0.1), np.zeros(7), acc)]).trajectory
+    assert traj.end_time > 2.0
+    traj = build([point(2.0, offset(0.1), np.zeros(7), np.ones(7))]).trajectory
+    assert traj.end_time > 2.0
+
+
+def test_velocities_at_a_linear_end_do_not_brake():
+    # the point before has no velocities: the last segment is linear whatever the last point gives,
+    # and a linear segment is held at its end (no braking tail)
+    v = np.zeros(7)
+    v[0] = 0.2
+    traj = build([point(1.0, offset(0.1, 0)), point(2.0, offset(0.3, 0), v)]).trajectory
+    assert traj.segments[-2].kind == tr.LINEAR and traj.segments[-1].kind == tr.HOLD
+    assert traj.end_time == pytest.approx(2.0)
 
 
 def test_the_braking_tail_keeps_the_limits_it_was_built_with():
@@ -711,13 +756,13 @@ def test_the_position_check_allows_rounding_at_the_limit_only():
     check([to(hi)])
     check([to(hi + 0.9e-9 * (1.0 + abs(hi)))])
     with pytest.raises(tr.TrajectoryError, match="outside the FCI"):
-        check([to(hi + 1.5e-9 * (1.0 + abs(hi)))])
+        check([to(hi + (1.5 + abs(hi)) * 1e-9)])  # past the slack of 1e-9 (1 + |q|), under 1e-9 (2 + |q|)
     lo = FCI_LIMITS.q_min[0]
     q0[0] = lo + 0.01
     check([to(lo)])
     check([to(lo - 0.9e-9 * (1.0 + abs(lo)))])
     with pytest.raises(tr.TrajectoryError, match="outside the FCI"):
-        check([to(lo - 1.5e-9 * (1.0 + abs(lo)))])
+        check([to(lo - (1.5 + abs(lo)) * 1e-9)])
 
 
 def test_the_motion_check_looks_past_a_hold():
@@ -972,3 +1017,36 @@ def test_segment_and_joint_name_errors_word_for_word():
         tr.match_joints(J[:6] + ["elbow"], J)
     assert str(e.value) == ("Joints on incoming goal don't match the controller joints: missing ['panda_joint7'], "
                             f"unknown ['elbow'] (the controller's joints: {J})")
+
+
+def test_an_acceleration_refusal_names_its_first_sample_past_the_limit():
+    # cubic from rest with p1 - p0 = v1 T / 3: a(0) = 0, a(T) = 2 v1 / T, linear in between, so
+    # the first sample past ddq_max (10 rad/s^2 for joint 3) is in the middle of the segment
+    T, v1 = 0.2, 2.0
+    q0 = np.array(START_POSE)
+    q1 = q0.copy()
+    q1[2] += v1 * T / 3
+    vel = np.zeros(7)
+    vel[2] = v1
+    seg = tr.make_segment(10.75, (q0, np.zeros(7), np.zeros(7)), 10.75 + T, (q1, vel, np.zeros(7)), tr.CUBIC)
+    with pytest.raises(tr.TrajectoryError) as e:
+        tr._check_motion([seg], J, FCI_LIMITS, 10.0, lambda k: tr._where(k, 0, 1))
+    assert str(e.value).startswith("panda_joint3 would need 10.1 rad/s^2 at 0.851 s (from the current state")
+
+
+def test_a_stop_at_rest_holds_the_position_it_was_given():
+    p = offset(0.2, 5)
+    stop = tr.stop_trajectory(3.0, (p, np.zeros(7), np.zeros(7)))
+    assert stop.is_hold()
+    np.testing.assert_array_equal(stop.state_at(3.0)[0], p)
+    np.testing.assert_array_equal(stop.state_at(9.0)[0], p)
+
+
+@pytest.mark.parametrize("v_scale", [0.3, 0.9])
+def test_a_stops_duration_is_on_the_documented_grid(v_scale):
+    # searched upward from max |v| / ddq_max in steps of 10 %: the duration is that times 1.1^k
+    v = np.array(FCI_LIMITS.dq_max) * v_scale
+    stop = tr.stop_trajectory(0.0, (START_POSE, v, np.zeros(7)))
+    T0 = float(np.max(np.abs(v) / np.array(FCI_LIMITS.ddq_max)))
+    k = math.log(stop.segments[0].duration / T0) / math.log(1.1)
+    assert abs(k - round(k)) < 1e-9 and round(k) >= 0

@@ -410,7 +410,7 @@ class TrapezoidProfile:
     @property
     def done(self) -> bool:
         """Every joint's command is at its goal, at rest."""
-        return all(p is None for p in self._plans)
+        return self._plans.count(None) == len(self._plans)
 
     def remaining(self) -> np.ndarray:
         """Time (s) each joint's plan still needs."""

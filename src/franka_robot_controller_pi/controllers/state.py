@@ -65,7 +65,7 @@ class StateSnapshot:
 
 def _copy_robot_state(rs) -> dict:
     # Matrices flattened column-major, as franka_msgs has them.
-    out = {name: np.array(getattr(rs, name), dtype=float).flatten(order="F") for name in _STATE_ARRAYS}
+    out = {name: np.asarray(getattr(rs, name), dtype=float).flatten(order="F") for name in _STATE_ARRAYS}
     for name in ROBOT_STATE_SCALARS:
         out[name] = float(getattr(rs, name))
     out["robot_mode"] = int(rs.robot_mode)

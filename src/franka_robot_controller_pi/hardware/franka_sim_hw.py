@@ -543,6 +543,21 @@ def _estimate_residual(q_prev, dq_prev, dq, tau, dt, gain, X_R, X_p, axis, body_
 estimate_residual = compiled.kernel(_estimate_residual)
 
 
+def _all_below(values: list, bound: float, inclusive: bool = False) -> bool:
+    """|v| < bound for every value (|v| <= bound with ``inclusive``); False for a NaN.  For the
+    7 values of a joint vector, a Python loop over ``tolist()`` is 4x quicker than numpy's
+    abs-and-max (it runs twice per 1 kHz cycle)."""
+    if inclusive:
+        for v in values:
+            if not -bound <= v <= bound:
+                return False
+        return True
+    for v in values:
+        if not -bound < v < bound:
+            return False
+    return True
+
+
 class FrankaSimHW(RobotHW):
     """The simulated Panda behind franka_hw's interfaces.  See the module docstring.
 
@@ -717,7 +732,6 @@ class FrankaSimHW(RobotHW):
         self._tau_filter = ExternalTorqueFilter(cfg.external_torque_cutoff, dt)
         self.tau_ext = self._tau_filter.value  # tau_ext_hat_filtered (updated in place)
         self._residual = np.zeros(n)
-        self._abs7 = np.zeros(n)
         self._ddq_meas = np.zeros(n)
         self._q_prev = self._q.copy()
         self._dq_prev = self._dq.copy()
@@ -901,13 +915,13 @@ class FrankaSimHW(RobotHW):
         self._dq_prev[:] = self._dq
         det = self.detector
         self._wrench_fresh = False
-        if np.abs(self.tau_ext, out=self._abs7).max() < self._quiet_torque:
+        if _all_below(self.tau_ext.tolist(), self._quiet_torque):
             det.clear_contacts()  # below every lower threshold and the wrench floor
             self._collisions = []
             return
         self._update_wrench()
         armed = self._active_mode is not None and not (self._in_reflex or self._holding)
-        accelerating = bool(np.max(np.abs(self._ddq_d)) > ACCELERATION_PHASE)
+        accelerating = not _all_below(self._ddq_d.tolist(), ACCELERATION_PHASE, inclusive=True)
         found = det.update_joint(self.tau_ext, accelerating, armed)
         found += det.update_cartesian(self.wrench, accelerating, armed)
         self._collisions = found
