@@ -577,6 +577,10 @@ EQUIVALENT: dict = {
          "passes the full check too, and float(x) of a float is x"),
         ("_speed_problem", "if 0.0 < x < MIN_SPEED:", "if 0.0 < x <= MIN_SPEED:", "x == MIN_SPEED passes the "
          "range check before: this line is not reached with it"),
+        ("_speed_problem", "{_fmt(x, MIN_SPEED, vmax)}", "{_fmt(x, vmax)}", "this text is for x <= 0 or x > "
+         "vmax (0 < x < MIN_SPEED has its own): x never looks like MIN_SPEED there"),
+        ("command_tag", '"frame_id", "")', '"frame_id", None)', "a missing frame_id becomes '' on the next line "
+         "either way (None is not a str)"),
     ],
     "controller_manager": [
         ("_SwitchRequest.__init__", 'self.reason = ""', "self.reason = ", "reason is read only after _withdraw "

@@ -486,3 +486,13 @@ def test_command_tag_is_the_frame_id_string_or_nothing():
     assert command_tag(NS(name=J1)) == ""  # no header
     assert command_tag(NS(header=NS())) == ""  # a header without frame_id
     assert command_tag(NS(header=NS(frame_id=5))) == ""  # not a string
+
+
+def test_every_value_is_checked_after_a_float():
+    # the fast path for floats must go on to the next value, not stop checking
+    with pytest.raises(CommandError) as e:
+        parse_position_command(JointState(name=J1 + ["panda_joint2"], position=[0.1, "x"]))
+    assert (e.value.cause, str(e.value)) == ("position not a number", "position[1] is not a number: 'x'")
+    goal = parse_position_command(JointState(name=J1 + ["panda_joint2"], position=[0.1, 0], velocity=[0.5, 1]))
+    assert [type(x) for x in goal.positions.tolist()] == [float, float]
+    assert goal.positions.tolist() == [0.1, 0.0] and goal.speeds.tolist() == [0.5, 1.0]
