@@ -234,6 +234,23 @@ EQUIVALENT: dict = {
         ("check_joint_command", "(q_d <= limits.q_max).all()", "(q_d < limits.q_max)", _FAST_PATH),
         ("check_joint_command", "(q_d >= limits.q_min).all()", "(q_d > limits.q_min)", _FAST_PATH),
         ("CommandProcessor.process_*", "if self._k != 1.0:", "if self._k != 2.0:", _FILTER_OFF),
+        # the compiled joint sample's lines (fci_kernel's run covers them too, with the same reasons)
+        ("_joint_sample", "abs(dq) <= c[_C_DQ_MAX, i]", "abs(dq) < c[_C_DQ_MAX, i]", _DECLINED),
+        ("_joint_sample", "abs(ddq) <= c[_C_DDQ_MAX, i]", "abs(ddq) < c[_C_DDQ_MAX, i]", _DECLINED),
+        ("_joint_sample", "abs(dddq) <= c[_C_DDDQ_MAX, i]", "abs(dddq) < c[_C_DDDQ_MAX, i]", _DECLINED),
+        ("_joint_sample", "q <= c[_C_Q_MAX, i]", "q < c[_C_Q_MAX, i]", _DECLINED),
+        ("_joint_sample", "q >= c[_C_Q_MIN, i]", "q > c[_C_Q_MIN, i]", _DECLINED),
+        ("_joint_sample", "if k != 1.0:", "if k != 2.0:", "the filter step with k = 1, last + 1.0 (x - last), "
+         "gives x back to the bit for the samples within the limits (see fci_kernel)"),
+        ("CommandProcessor.__init__", "limits.dddq_max], dtype=float))", "dtype=None))", _FLOAT_ARGS),
+        ("CommandProcessor.__init__", "limits.dddq_max], dtype=float))", "limits.dddq_max], ))", _FLOAT_ARGS),
+        ("CommandProcessor.process_position", "self._compiled(q_cmd, False)", "self._compiled(q_cmd, None)",
+         "None is false like False where the kernel tests velocity (as Python; compiled, see warm_kernel)"),
+        ("CommandProcessor.warm_kernel", "joint_sample(np.array(self.q_d)", "", "warm_kernel only loads the "
+         "kernel for the cycle's argument types (its call writes a scratch array): that it loads exactly "
+         "those is test_each_kernel_is_compiled_for_one_argument_type_only, which mutation runs deselect (it "
+         "compiles in a process of its own, JIT on)"),
+        ("CommandProcessor.warm_kernel", "np.empty((4, NUM_JOINTS)))", "np.empty((5, NUM_JOINTS)))", _SCRATCH),
         ("CommandProcessor.process_*", "return self._commit(", "dq, None)", "_commit only tests extra for "
          "truth: [] and None are both empty"),
         ("PacketLossModel.lost", "if self.rate <= 0.0:", "if self.rate < 0.0:", "rate 0 then reaches u < 0, "

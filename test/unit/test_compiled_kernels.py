@@ -747,3 +747,19 @@ def test_the_compiled_cycle_runs_where_there_is_a_chain_and_changes_nothing_wher
         np.testing.assert_allclose(h.robot_state.tau_J_d, tau - h.model.gravity(q), rtol=0, atol=1e-9)
     finally:
         h.close()
+
+
+def test_the_compiled_sample_commits_read_only_state(monkeypatch):
+    """The committed q_d, dq_d, ddq_d are handed out (robot_state, the tracking): nobody may write them.
+    (With FRANKA_PI_JIT=0 the kernel runs as Python through the same call.)"""
+    from franka_robot_controller_pi.hardware.fci import CommandProcessor
+
+    monkeypatch.setattr(compiled, "ENABLED", True)
+    proc = CommandProcessor(FCI_LIMITS)
+    proc.reset(np.array(START_POSE))
+    for out in (proc.process_position(np.array(START_POSE) + 1e-6), proc.process_velocity(np.zeros(7))):
+        assert proc.last_violations == []
+        for a in out:
+            assert not a.flags.writeable
+            with pytest.raises(ValueError):
+                a[0] = 1.0
