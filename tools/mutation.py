@@ -116,7 +116,7 @@ MODULES = {
         "hardware/franka_sim_hw.py",
         ("test_compiled_kernels.py", "test_franka_sim_hw.py", "test_cartesian_interfaces.py", "test_franka_state.py"),
         functions=("_track_joint", "_estimate_residual", "FrankaSimHW._track_compiled",
-                   "FrankaSimHW._estimate_external"),
+                   "FrankaSimHW._estimate_external", "_all_below"),
         deselect=(_COMPILES,),
         note="franka_sim_hw's compiled joint tracking cycle and external-torque step (run as Python, FRANKA_PI_JIT=0) "
         "and the methods that call them, added after franka_sim_hw's full run",
@@ -718,6 +718,9 @@ EQUIVALENT: dict = {
          "point exactly one cycle ahead, to the last bit (t_end - t is a difference of two times)"),
         ("rebridge", "lambda k: _where(k, first, first + 1))", "_where(k, first, ", "rebridge checks one "
          "segment, k = 0, whose label (from the current state) does not use m"),
+        ("build_trajectory", "(last_kind == QUINTIC and np.any(wp.accelerations[m - 1] != 0.0))",
+         "(last_kind == QUINTIC or np.any(", "differs only for a cubic end at rest with accelerations given: its "
+         "tail starts from a = 0 (a_end) and v = 0, and a stop from rest is the hold itself"),
         ("stop_trajectory", "dtype=float)", "dtype=None)", _FLOAT_ARGS),
         ("stop_trajectory", "dtype=float)", ", )", _FLOAT_ARGS),
         ("stop_trajectory", "np.max(np.abs(v)) < 1e-9", "np.max(np.abs(v)) <= 1e-9", _EXACT_LIMIT),
