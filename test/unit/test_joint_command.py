@@ -413,7 +413,7 @@ HI1 = float(FCI_LIMITS.q_max[0]) - GOAL_LIMIT_MARGIN
 LO1 = float(FCI_LIMITS.q_min[0]) + GOAL_LIMIT_MARGIN
 
 
-@pytest.mark.parametrize("parse, fields, cause, text", [
+MORE_REJECTIONS = [
     (parse_position_command, dict(name="panda_joint1", position=[0.0]), "name not an array",
      "name must be an array, got str"),
     (parse_position_command, dict(name=J1 * 65, position=[0.0] * 65), "name too long",
@@ -451,11 +451,12 @@ LO1 = float(FCI_LIMITS.q_min[0]) + GOAL_LIMIT_MARGIN
     (parse_velocity_command, dict(name=J1, position=[1.0], velocity=[-(0.001 - 1e-10)]),
      "velocity below the smallest useful speed",
      "panda_joint1 velocity -0.0009999999 rad/s is below the smallest useful speed 0.001 rad/s (0 stops the joint)"),
-])
+]
+
+
+@pytest.mark.parametrize("parse, fields, cause, text", MORE_REJECTIONS)
 def test_each_remaining_rejection_has_its_cause_and_text_word_for_word(parse, fields, cause, text):
-    with pytest.raises(CommandError) as e:
-        parse(JointState(**fields))
-    assert (e.value.cause, str(e.value)) == (cause, text)
+    test_each_rejection_has_its_cause_and_text_word_for_word(parse, fields, cause, text)
 
 
 def test_a_message_without_the_fields_is_not_a_joint_state():

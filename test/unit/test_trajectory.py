@@ -588,23 +588,26 @@ def test_the_bridge_kind_comes_from_the_first_point_alone():
     np.testing.assert_allclose(moved.state_at(1.0)[0], offset(0.05, 1), atol=1e-12)
 
 
+def _one_joint(value, joint=0):
+    """A 7-vector, zero but for one joint."""
+    out = np.zeros(7)
+    out[joint] = value
+    return out
+
+
 def _ends_moving(traj, goal_end):
     """True when the trajectory goes on moving after its last waypoint (a braking tail)."""
     return traj.end_time > goal_end + 1e-9 and bool(np.any(traj.state_at(goal_end + 1e-3)[1] != 0.0))
 
 
 def test_which_last_points_need_a_braking_tail():
-    z = np.zeros(7)
-    v = z.copy()
-    v[0] = 0.2
-    a = z.copy()
-    a[0] = 0.5
+    z, v, a = np.zeros(7), _one_joint(0.2), _one_joint(0.5)
     # cubic, moving at the end: tail
     traj = build([point(1.0, offset(0.1, 0), v)]).trajectory
     assert _ends_moving(traj, 1.0)
     # quintic at rest but accelerating at the end: tail, starting with that acceleration
     traj = build([point(1.0, offset(0.1, 0), z, a)]).trajectory
-    assert _ends_moving(traj, 1.0) or traj.end_time > 1.0 + 1e-9
+    assert traj.end_time > 1.0 + 1e-9
     np.testing.assert_allclose(traj.state_at(1.0 + 1e-9)[2], a, atol=1e-5)
     # quintic at rest: hold at once
     traj = build([point(1.0, offset(0.1, 0), z, z)]).trajectory
@@ -623,11 +626,7 @@ def test_which_last_points_need_a_braking_tail():
 def test_a_cubic_end_brakes_from_zero_acceleration_even_with_accelerations_given_at_the_end():
     # the last point has accelerations but the one before has none: the last segment is cubic, and
     # its end acceleration (and the tail's start) is 0, not the acceleration given
-    z = np.zeros(7)
-    v = z.copy()
-    v[0] = 0.2
-    a = z.copy()
-    a[0] = 1.0
+    v, a = _one_joint(0.2), _one_joint(1.0)
     traj = build([point(1.0, offset(0.1, 0), v), point(2.0, offset(0.35, 0), v, a)]).trajectory
     assert traj.segments[traj.bridge[0] + 1].kind == tr.CUBIC
     np.testing.assert_allclose(traj.state_at(2.0 + 1e-9)[1], v, atol=1e-6)
@@ -636,10 +635,7 @@ def test_a_cubic_end_brakes_from_zero_acceleration_even_with_accelerations_given
 
 def test_the_braking_tail_starts_from_the_last_point_not_the_one_before():
     z = np.zeros(7)
-    v1, v2 = z.copy(), z.copy()
-    v1[0], v2[0] = 0.1, 0.3
-    a1, a2 = z.copy(), z.copy()
-    a1[0], a2[0] = -0.5, 0.8
+    v1, v2, a1, a2 = _one_joint(0.1), _one_joint(0.3), _one_joint(-0.5), _one_joint(0.8)
     # quintic to the end: the tail starts at the last point's velocity and acceleration
     traj = build([point(1.0, offset(0.1, 0), v1, a1), point(2.0, offset(0.35, 0), v2, a2)]).trajectory
     after = traj.state_at(2.0 + 1e-9)
