@@ -637,6 +637,12 @@ EQUIVALENT: dict = {
          "test_compiled_sample_without_filter_or_limiter_commits_the_command_itself checks 600 more)"),
     ],
     "franka_sim_hw_kernel": [
+        ("_track_joint", "q[i] >= c[_T_Q_LO, i]", "q[i] > c[_T_Q_LO, i]", _DECLINED),
+        ("_track_joint", "q[i] <= c[_T_Q_HI, i]", "q[i] < c[_T_Q_HI, i]", _DECLINED),
+        ("_track_joint", "abs(dq[i]) <= c[_T_DQ_MAX, i]", "abs(dq[i]) < c[_T_DQ_MAX, i]", _DECLINED),
+        ("FrankaSimHW._estimate_external", "ACCELERATION_PHASE, inclusive=True)", "ACCELERATION_PHASE, ",
+         _EXACT_LIMIT + " (inclusive None or left out is the strict check: they differ only for a desired "
+         "acceleration exactly at ACCELERATION_PHASE)"),
         ("FrankaSimHW._estimate_external", "c = self._chain", "c = None", "the numpy path is the kernel's fallback and "
          "computes the same estimate (to 1e-9 Nm: test_compiled_estimate_equals_the_numpy_path); under "
          "FRANKA_PI_JIT=0 _chain is None already"),

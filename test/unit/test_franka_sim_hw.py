@@ -1416,7 +1416,8 @@ def test_all_below_is_strict_or_inclusive_and_false_for_nan():
     from franka_robot_controller_pi.hardware.franka_sim_hw import _all_below
 
     assert _all_below([0.1, -0.2, 0.0], 0.3)
-    assert not _all_below([0.1, -0.3, 0.0], 0.3)  # strict: on the bound is not below
+    assert not _all_below([0.1, -0.3, 0.0], 0.3)  # strict: on the bound is not below, either side
+    assert not _all_below([0.3], 0.3)
     assert _all_below([0.1, -0.3, 0.3], 0.3, inclusive=True)
     assert not _all_below([0.1, 0.30000001], 0.3, inclusive=True)
     assert not _all_below([0.1, -0.4], 0.3, inclusive=True)
