@@ -780,8 +780,70 @@ def test_a_short_segment_is_checked_in_its_middle_too():
     assert "rad/s at 0.001 s" in str(e.value) and "panda_joint6" in str(e.value)
 
 
-def test_refusals_name_the_first_offending_sample_relative_to_the_goal_start():
-    # joint 4 too fast from its first sample on, in a segment starting 0.25 s after t_b
+def test_a_segment_shorter_than_a_control_period_is_checked_inside():
+    # 0.3 rad in 0.5 ms or 1 ms, at rest at both points (quintic: zero velocity and acceleration at
+    # the ends): the ends alone show nothing; the velocity peaks at 1.875 d / T in the middle
+    z = [0.0] * 7
+    for T in (0.0005, 0.001):
+        text = refused([point(1.0, offset(0.0), z, z), point(1.0 + T, offset(0.3, 0), z, z)])
+        assert text.startswith(f"panda_joint1 would need {1.875 * 0.3 / T:.4g} rad/s at {1.0 + T / 2:.3f} s "
+                               "(from point 0 to point 1)"), text
+
+
+def test_a_peak_between_control_periods_is_found():
+    # rest to rest, quintic, over 0.5005 s: a 1 ms grid over it (502 samples) misses the velocity's
+    # peak at T / 2 by half a sample, 8e-6 of its value; a peak 5e-6 above dq_max is refused
+    vmax, T = FCI_LIMITS.dq_max[6], 0.5005
+    q0 = np.array(START_POSE)
+    q1 = q0.copy()
+    q1[6] += (1 + 5e-6) * vmax * T / 1.875
+    seg = tr.make_segment(0.0, (q0, np.zeros(7), np.zeros(7)), T, (q1, np.zeros(7), np.zeros(7)), tr.QUINTIC)
+    grid = np.linspace(0.0, T, int(math.ceil(T / tr.CHECK_PERIOD)) + 1)
+    assert np.max(np.abs(seg.sample_many(grid)[1][:, 6])) < vmax  # what a sampled check sees
+    with pytest.raises(tr.TrajectoryError) as e:
+        check([seg])
+    assert str(e.value).startswith(f"panda_joint7 would need {(1 + 5e-6) * vmax:.4g} rad/s at {T / 2:.3f} s")
+    q1[6] = q0[6] + (1 - 5e-6) * vmax * T / 1.875  # just under: accepted
+    check([tr.make_segment(0.0, (q0, np.zeros(7), np.zeros(7)), T, (q1, np.zeros(7), np.zeros(7)), tr.QUINTIC)])
+
+
+def test_the_hull_bounds_a_polynomial_and_meets_it_at_the_ends():
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        T = float(rng.uniform(1e-4, 3.0))
+        P = rng.normal(size=(6, 7)) / T ** np.arange(6)[:, None]
+        lo, hi = tr._hull(P, T)
+        taus = np.linspace(0.0, T, 2001)
+        values = (taus[:, None] ** np.arange(6)[None, :]) @ P
+        assert np.all(values >= lo - 1e-12) and np.all(values <= hi + 1e-12)
+        ends = values[[0, -1]]
+        assert np.all(lo <= ends.min(axis=0) + 1e-12) and np.all(hi >= ends.max(axis=0) - 1e-12)
+    # a line's hull is its two ends
+    lo, hi = tr._hull(np.array([[1.0], [-2.0]]), 0.5)
+    assert lo[0] == 0.0 and hi[0] == 1.0
+
+
+def test_the_roots_inside_a_segment_are_the_real_ones_strictly_inside():
+    # (tau - 0.2)(tau - 0.7)(tau - 1.5) and tau^2 + 1 (no real root) and 3 (none) and (tau - 0.4)
+    cubic = np.polynomial.polynomial.polyfromroots([0.2, 0.7, 1.5])
+    P = np.zeros((4, 4))
+    P[:, 0] = cubic
+    P[[0, 2], 1] = 1.0
+    P[0, 2] = 3.0
+    P[:2, 3] = [-0.4, 1.0]
+    roots = tr._roots_inside([P], 1.0)
+    np.testing.assert_allclose(roots, [0.2, 0.4, 0.7], atol=1e-12)
+    assert tr._roots_inside([P], 0.2).size == 0  # 0.2 is an end, not inside
+    np.testing.assert_allclose(tr._roots_inside([P[:, :1], P[:, 3:]], 2.0), [0.2, 0.4, 0.7, 1.5], atol=1e-12)
+    # a leading coefficient negligible against the rest: the degree drops (no root near 1e13)
+    tiny = np.array([[-0.5], [1.0], [1e-14]])
+    np.testing.assert_allclose(tr._roots_inside([tiny], 1.0), [0.5], atol=1e-12)
+    assert tr._roots_inside([np.zeros((3, 2))], 1.0).size == 0
+    assert tr._roots_inside([np.zeros((3, 0))], 1.0).size == 0
+
+
+def test_refusals_name_the_worst_value_of_the_segment_and_when_relative_to_the_goal_start():
+    # joint 4 too fast all along (the first instant of the worst: the start), in a segment starting 0.25 s after t_b
     vmax = FCI_LIMITS.dq_max[3]
     seg = _linear(0.2, 2 * vmax, t0=10.25)
     with pytest.raises(tr.TrajectoryError) as e:
@@ -796,10 +858,9 @@ def test_refusals_name_the_first_offending_sample_relative_to_the_goal_start():
     seg = tr.make_segment(10.5, (q0, np.zeros(7), np.zeros(7)), 11.5, (q1, np.zeros(7), np.zeros(7)), tr.LINEAR)
     with pytest.raises(tr.TrajectoryError) as e:
         tr._check_motion([seg], J, FCI_LIMITS, 10.0, lambda k: tr._where(k, 0, 1))
-    # the first sample beyond the limit: 0.501 s into the segment (p passes hi at 0.5 s)
+    # the farthest beyond the limit: the end, 1.5 s after t_b (p passes hi at 1.0 s)
     text = str(e.value)
-    assert text.startswith("panda_joint7 would reach ")
-    assert " rad at 1.001 s (from the current state to point 0)" in text
+    assert text.startswith(f"panda_joint7 would reach {hi + 0.05:.6g} rad at 1.500 s (from the current state to point 0)")
     assert text.endswith(f"outside the FCI limits [{FCI_LIMITS.q_min[6]:.4f}, {hi:.4f}] rad")
     amax = FCI_LIMITS.ddq_max[2]
     q0 = np.array(START_POSE)
@@ -1015,9 +1076,9 @@ def test_segment_and_joint_name_errors_word_for_word():
                             f"unknown ['elbow'] (the controller's joints: {J})")
 
 
-def test_an_acceleration_refusal_names_its_first_sample_past_the_limit():
-    # cubic from rest with p1 - p0 = v1 T / 3: a(0) = 0, a(T) = 2 v1 / T, linear in between, so
-    # the first sample past ddq_max (10 rad/s^2 for joint 3) is in the middle of the segment
+def test_an_acceleration_refusal_names_the_largest_acceleration_needed():
+    # cubic from rest with p1 - p0 = v1 T / 3: a(0) = 0, a(T) = 2 v1 / T = 20 rad/s^2, linear in
+    # between: past ddq_max (10 rad/s^2 for joint 3) from the middle on, the most at the end
     T, v1 = 0.2, 2.0
     q0 = np.array(START_POSE)
     q1 = q0.copy()
@@ -1027,7 +1088,7 @@ def test_an_acceleration_refusal_names_its_first_sample_past_the_limit():
     seg = tr.make_segment(10.75, (q0, np.zeros(7), np.zeros(7)), 10.75 + T, (q1, vel, np.zeros(7)), tr.CUBIC)
     with pytest.raises(tr.TrajectoryError) as e:
         tr._check_motion([seg], J, FCI_LIMITS, 10.0, lambda k: tr._where(k, 0, 1))
-    assert str(e.value).startswith("panda_joint3 would need 10.1 rad/s^2 at 0.851 s (from the current state")
+    assert str(e.value).startswith("panda_joint3 would need 20 rad/s^2 at 0.950 s (from the current state")
 
 
 def test_a_stop_at_rest_holds_the_position_it_was_given():

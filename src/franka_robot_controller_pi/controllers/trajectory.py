@@ -27,10 +27,12 @@ End
 
 Validation (every trajectory, before anything reaches the joints)
     joint names (exactly the controller's joints, any order), sizes, finite values, strictly
-    increasing times, and the motion itself sampled every control period from the start of the
-    new part to its end: every position inside the FCI joint limits, every velocity within
-    dq_max and every acceleration within ddq_max.  A refusal is a :class:`TrajectoryError` with
-    control_msgs' error code and one message naming the point, the joint and the value.
+    increasing times, and the motion itself from the start of the new part to its end,
+    everywhere and not only at samples (each segment at its ends and where a joint's position,
+    velocity or acceleration is stationary): every position inside the FCI joint limits, every
+    velocity within dq_max and every acceleration within ddq_max, segments shorter than a
+    control period included.  A refusal is a :class:`TrajectoryError` with control_msgs' error
+    code and one message naming the point, the joint, the worst value and when it would be needed.
     Linear segments have a velocity step at each waypoint (infinite acceleration, as in
     ros_controllers); the robot's rate limiter smooths it; their acceleration is not checked.
 """
@@ -65,7 +67,7 @@ ERROR_CODE_NAMES = {
 }
 
 LINEAR, CUBIC, QUINTIC, HOLD = "linear", "cubic", "quintic", "hold"
-#: Sampling period of the validation (s): the control period, what the joints will be sent.
+#: The control period (s): a stop's jerk is checked per period; a bridge must start one ahead.
 CHECK_PERIOD = 1e-3
 #: Durations a stop tries, each 10 % longer: from |v|/ddq_max to ~1.1^120 = 9e4 times that.
 STOP_SEARCH_STEPS = 120
@@ -139,6 +141,62 @@ class Segment:
         """(p, v, a), each (len(taus), n), at offsets ``taus`` from t0 (not clamped)."""
         pw = taus[:, None] ** np.arange(6)[None, :]
         return pw @ self.c, pw[:, :5] @ self.dc, pw[:, :4] @ self.ddc
+
+
+_BERNSTEIN = {}
+
+
+def _hull(P: np.ndarray, T: float) -> tuple:
+    """(lower, upper), per column, bounds of the polynomial ``sum_k P[k] tau^k`` over [0, T]: its
+    Bernstein coefficients on the interval, whose hull holds the curve (equal at the ends)."""
+    k = P.shape[0]
+    B = _BERNSTEIN.get(k)
+    if B is None:
+        n = k - 1
+        B = np.array([[math.comb(i, j) / math.comb(n, j) if j <= i else 0.0 for j in range(k)]
+                      for i in range(k)])
+        _BERNSTEIN[k] = B
+    b = B @ (P * (T ** np.arange(k))[:, None])
+    return b.min(axis=0), b.max(axis=0)
+
+
+def _roots_inside(polys, T: float) -> np.ndarray:
+    """The real roots in (0, T) of the polynomials ``sum_k P[k] tau^k`` given as the columns of
+    each (k+1, n) array in ``polys``, all together, sorted.
+
+    Each is solved in ``s = tau / T`` (coefficients P[k] T^k): a leading coefficient below 1e-12
+    of the polynomial's largest counts as zero (the degree drops); each is raised to the largest
+    degree by factors (s - 2), whose root is outside (0, 1), so that one batch of companion
+    matrices' eigenvalues solves them all.  Roots within 1e-9 of the real axis count as real.
+    """
+    width = max(P.shape[0] for P in polys)
+    Q = np.zeros((sum(P.shape[1] for P in polys), width))
+    i = 0
+    for P in polys:
+        k, n = P.shape
+        Q[i:i + n, :k] = (P * (T ** np.arange(k))[:, None]).T
+        i += n
+    if i == 0:
+        return np.empty(0)
+    significant = np.abs(Q) > 1e-12 * np.max(np.abs(Q), axis=1)[:, None]
+    degree = width - 1 - np.argmax(significant[:, ::-1], axis=1)
+    keep = significant.any(axis=1) & (degree > 0)
+    Q, degree = Q[keep], degree[keep]
+    if Q.shape[0] == 0:
+        return np.empty(0)
+    D = int(degree.max())
+    Q = Q[:, :D + 1] / Q[np.arange(Q.shape[0]), degree][:, None]  # monic
+    for d in range(int(degree.min()), D):
+        low = degree == d
+        Q[low, 1:d + 2] = Q[low, :d + 1] - 2.0 * Q[low, 1:d + 2]  # times (s - 2): degree d + 1
+        Q[low, 0] *= -2.0
+        degree[low] = d + 1
+    companion = np.zeros((Q.shape[0], D, D))
+    companion[:, 1:, :-1] = np.eye(D - 1)
+    companion[:, :, -1] = -Q[:, :D]
+    z = np.linalg.eigvals(companion).ravel()
+    s = z.real[np.abs(z.imag) <= 1e-9]
+    return np.sort(s[(s > 0.0) & (s < 1.0)]) * T
 
 
 def make_segment(t0: float, start: tuple, t1: float, end: tuple, kind: str) -> Segment:
@@ -532,7 +590,14 @@ def rebridge(traj: Trajectory, current: Trajectory, t: float, joints: Sequence[s
 
 
 def _check_motion(segments, joints, limits: JointLimits, t_b: float, where) -> None:
-    """Every control period of the new part inside q limits, |v| <= dq_max, |a| <= ddq_max."""
+    """The new part, everywhere: inside the q limits, |v| <= dq_max, |a| <= ddq_max.
+
+    Exact for the polynomials: each quantity is checked at the segment's ends and wherever it is
+    stationary inside (the real roots of its derivative), for the joints whose Bernstein hull
+    over the segment reaches past the limit (the others cannot).  So a segment shorter than a
+    control period is checked as well as a long one.  A refusal names the worst value of the
+    first segment (in time) that breaks a limit, and when it would be needed.
+    """
     lo, hi = np.asarray(limits.q_min), np.asarray(limits.q_max)
     vmax = np.asarray(limits.dq_max) * (1 + _REL_EPS)
     amax = np.asarray(limits.ddq_max) * (1 + _REL_EPS)
@@ -541,28 +606,34 @@ def _check_motion(segments, joints, limits: JointLimits, t_b: float, where) -> N
         if seg.kind == HOLD:
             continue
         T = seg.duration
-        count = max(2, int(math.ceil(T / CHECK_PERIOD)) + 1)
-        taus = np.linspace(0.0, T, count)
-        p, v, a = seg.sample_many(taus)
         label = where(k)
-        bad = (p < lo - span) | (p > hi + span)
-        if bad.any():
-            r, j = np.argwhere(bad)[0]
+        jerk = seg.ddc[1:] * _K1[:3, None]
+        p_lo, p_hi = _hull(seg.c, T)
+        v_lo, v_hi = _hull(seg.dc, T)
+        polys = [seg.dc[:, (p_lo < lo - span) | (p_hi > hi + span)], seg.ddc[:, (v_lo < -vmax) | (v_hi > vmax)]]
+        if seg.kind != LINEAR:
+            a_lo, a_hi = _hull(seg.ddc, T)
+            polys.append(jerk[:, (a_lo < -amax) | (a_hi > amax)])
+        taus = np.concatenate(([0.0, T], _roots_inside(polys, T)))
+        p, v, a = seg.sample_many(taus)
+        beyond = np.maximum(lo - span - p, p - hi - span)
+        if np.max(beyond) > 0.0:
+            r, j = np.unravel_index(np.argmax(beyond), beyond.shape)
             raise TrajectoryError(
                 INVALID_GOAL,
                 f"{joints[j]} would reach {p[r, j]:.6g} rad at {seg.t0 + taus[r] - t_b:.3f} s {label}, outside the FCI "
                 f"limits [{lo[j]:.4f}, {hi[j]:.4f}] rad")
-        bad = np.abs(v) > vmax
-        if bad.any():
-            r, j = np.argwhere(bad)[0]
+        ratio = np.abs(v) / vmax
+        if np.max(ratio) > 1.0:
+            r, j = np.unravel_index(np.argmax(ratio), ratio.shape)
             raise TrajectoryError(
                 INVALID_GOAL,
                 f"{joints[j]} would need {abs(v[r, j]):.4g} rad/s at {seg.t0 + taus[r] - t_b:.3f} s {label}, more than "
                 f"dq_max {limits.dq_max[j]:g} rad/s")
         if seg.kind != LINEAR:
-            bad = np.abs(a) > amax
-            if bad.any():
-                r, j = np.argwhere(bad)[0]
+            ratio = np.abs(a) / amax
+            if np.max(ratio) > 1.0:
+                r, j = np.unravel_index(np.argmax(ratio), ratio.shape)
                 raise TrajectoryError(
                     INVALID_GOAL,
                     f"{joints[j]} would need {abs(a[r, j]):.4g} rad/s^2 at {seg.t0 + taus[r] - t_b:.3f} s "
