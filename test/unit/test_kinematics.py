@@ -572,6 +572,60 @@ def test_ik_counts_every_iteration_up_to_max_iterations():
     assert r.attempts == 1 and r.iterations == 3 and "1 attempt(s), 3 iterations" in r.message
 
 
+def _record_starts(monkeypatch, **kwargs):
+    """solve_ik with a descent that always fails at once: the start of each attempt and the
+    iteration limit it was given, as recorded."""
+    starts, limits = [], []
+
+    def failing(self, idx, Tt, q0, lo, hi, w, deadline, max_iter, tol_p, tol_r):
+        starts.append(np.array(q0))
+        limits.append(max_iter)
+        return False, np.array(q0), 1.0, 1.0, 1.0, 1, False
+
+    monkeypatch.setattr(K.PandaKinematics, "_lm", failing)
+    target = K.pose("panda_hand", START_POSE)
+    r = K.solve_ik(target, kwargs.pop("seed", START_POSE), timeout=None, **kwargs)
+    assert r.code == K.IKCode.NO_SOLUTION and r.attempts == len(starts)
+    return np.array(starts), limits
+
+
+def test_ik_gives_each_attempt_60_iterations_by_default(monkeypatch):
+    _, limits = _record_starts(monkeypatch, max_restarts=3)
+    assert limits == [60] * 4
+    _, limits = _record_starts(monkeypatch, max_restarts=1, max_iterations=7)
+    assert limits == [7, 7]
+
+
+def test_ik_restarts_alternate_near_the_seed_and_uniformly_in_the_limits(monkeypatch):
+    # 801 attempts: the seed, then 400 near it (attempts 2, 4, ...) and 400 uniform (3, 5, ...)
+    seed = np.array(START_POSE)
+    starts, _ = _record_starts(monkeypatch, max_restarts=800, random_seed=5)
+    np.testing.assert_array_equal(starts[0], seed)
+    near, uniform = starts[1::2] - seed, starts[2::2]
+    lo, hi = np.asarray(FCI_LIMITS.q_min), np.asarray(FCI_LIMITS.q_max)
+    room = np.minimum(seed - lo, hi - seed)  # joints with 1.5 rad on both sides: unclipped mostly
+    wide = room > 1.5
+    assert wide.sum() >= 3
+    np.testing.assert_allclose(near.mean(axis=0)[wide], 0.0, atol=0.1)
+    np.testing.assert_allclose(near.std(axis=0)[wide], 0.6, rtol=0.12)
+    assert np.all(np.abs(uniform.mean(axis=0) - (lo + hi) / 2) < 0.05 * (hi - lo))
+    np.testing.assert_allclose(uniform.std(axis=0), (hi - lo) / math.sqrt(12.0), rtol=0.12)
+    # the uniform draws fill the whole range of every joint, from near lo to near hi
+    assert np.all(uniform.min(axis=0) < lo + 0.05 * (hi - lo)) and np.all(uniform.max(axis=0) > hi - 0.05 * (hi - lo))
+    assert np.all(starts >= lo) and np.all(starts <= hi)
+
+
+def test_ik_restarts_near_a_seed_at_a_limit_stay_inside_the_limits(monkeypatch):
+    lo, hi = np.asarray(FCI_LIMITS.q_min), np.asarray(FCI_LIMITS.q_max)
+    for seed in (lo + 1e-3, hi - 1e-3):
+        starts, _ = _record_starts(monkeypatch, seed=seed, max_restarts=40, random_seed=1)
+        near = starts[1::2]
+        assert np.all(near >= lo) and np.all(near <= hi)
+        # half the normal steps would leave: they are clamped onto the limit itself
+        on_limit = np.isclose(near, lo) | np.isclose(near, hi)
+        assert on_limit.mean() > 0.3
+
+
 class _Clock:
     """perf_counter advancing by exactly 1 s per reading: the budget is met at a known reading."""
 

@@ -364,7 +364,8 @@ class PandaKinematics:
         ``seed``: start configuration (default: the start pose), clamped into the limits.
         ``timeout``: wall-clock budget in s (None: unlimited; 0: returns TIMED_OUT at once).
         ``avoid_limits_margin``: stay this far (rad) inside the FCI position limits.
-        ``max_iterations``: per attempt.  ``max_solutions``: when the descent from the seed
+        ``max_iterations``: per attempt (60).  Restarts alternate between the seed moved by a
+        normal step (sigma 0.6 rad per joint) and a uniform draw inside the limits.  ``max_solutions``: when the descent from the seed
         fails, keep restarting until this many solutions are found (or the budget or the
         restarts run out) and return the one nearest the seed; a solution reached from the
         seed itself is returned at once.  Raises ValueError naming a malformed argument.
@@ -546,7 +547,7 @@ class PandaKinematics:
         if not out.any():
             return dq
         fixed = np.zeros(NUM_JOINTS, dtype=bool)
-        for _ in range(3):
+        for _ in range(NUM_JOINTS):  # a round that goes on fixes one joint more: this ends with none out
             fixed |= out
             free = ~fixed
             dq = np.where(target < lo, lo - q, np.where(target > hi, hi - q, dq))
