@@ -851,6 +851,34 @@ def test_switch_timeout_defaults_to_the_managers_bound():
                                              "stop [pos]) not applied: it was not applied within 0.2 s")
 
 
+def test_a_request_the_loop_finds_past_its_deadline_is_withdrawn_with_the_reason(monkeypatch):
+    """The loop, not the waiting call, withdraws it: a clock that reads 0 in the calling thread
+    (so the call waits its 0.5 s) and 1 s in the loop's (past the deadline at the first update)."""
+    from franka_robot_controller_pi.control import controller_manager as cm_module
+    rig = Rig()
+    rig.load("pos")
+    caller = {}
+
+    def clock():
+        return 0.0 if threading.current_thread() is caller.get("thread") else 1.0
+
+    monkeypatch.setattr(cm_module._time, "monotonic", clock)
+    box = {}
+    t = threading.Thread(target=lambda: box.setdefault("r", rig.cm.switch_controller(["pos"], [], STRICT, False, 0.5)))
+    caller["thread"] = t
+    t.start()
+    end = time.perf_counter() + 5.0
+    while rig.cm._pending is None:
+        assert time.perf_counter() < end, "the request was not queued"
+        time.sleep(0.001)
+    rig.cycle()  # the loop's first look at it: past the deadline
+    assert rig.cm._pending is None
+    t.join(5.0)
+    r = box["r"]
+    assert not r.ok and "not applied: it was not applied within 0.5 s (wall clock" in r.message, r.message
+    assert rig.state("pos") == "initialized"
+
+
 def test_start_asap_message_names_the_controllers_and_the_bound(rig):
     rig.load("pos", "state")
     r = rig.cm.switch_controller(["pos", "state"], [], STRICT, True)
