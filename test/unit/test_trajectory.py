@@ -1099,6 +1099,23 @@ def test_a_stop_at_rest_holds_the_position_it_was_given():
     np.testing.assert_array_equal(stop.state_at(9.0)[0], p)
 
 
+def test_a_stop_keeps_its_limits_everywhere_not_only_at_samples():
+    # 300 random states (speeds and accelerations up to the limits): densely sampled, every stop's
+    # |a|, |v| (to max(dq_max, |v0|)) and instantaneous jerk keep their limits
+    rng = np.random.default_rng(0)
+    vm, am, jm = (np.asarray(x) for x in (FCI_LIMITS.dq_max, FCI_LIMITS.ddq_max, FCI_LIMITS.dddq_max))
+    for _ in range(300):
+        v = rng.uniform(-1, 1, 7) * vm * rng.uniform(0, 1)
+        a = rng.uniform(-1, 1, 7) * am * rng.uniform(0, 1)
+        seg = tr.stop_trajectory(0.0, (START_POSE, v, a)).segments[0]
+        taus = np.linspace(0.0, seg.duration, 4001)
+        _, vs, acc = seg.sample_many(taus)
+        jerk = (taus[:, None] ** np.arange(3)[None, :]) @ (seg.ddc[1:] * np.array([1.0, 2.0, 3.0])[:, None])
+        assert np.all(np.abs(acc) <= am * (1 + 1e-9))
+        assert np.all(np.abs(vs) <= np.maximum(vm, np.abs(v)) * (1 + 1e-9))
+        assert np.all(np.abs(jerk) <= jm * (1 + 1e-9)), (v, a, np.max(np.abs(jerk) / jm))
+
+
 @pytest.mark.parametrize("v_scale", [0.3, 0.9])
 def test_a_stops_duration_is_on_the_documented_grid(v_scale):
     # searched upward from max |v| / ddq_max in steps of 10 %: the duration is that times 1.1^k

@@ -299,7 +299,7 @@ def hold_trajectory(t: float, position) -> Trajectory:
 
 def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, min_duration: float = 0.0) -> Trajectory:
     """From ``state = (p, v, a)`` at t to rest, smoothly (quintic to p + v T / 2), within ddq_max,
-    dddq_max (per sample period) and dq_max (or |v| where it is faster), taking at least ``min_duration``
+    dddq_max and dq_max (or |v| where it is faster) all along, taking at least ``min_duration``
     (stop_trajectory_duration); then hold.
 
     The duration is the shortest that keeps those limits, searched upward from |v|/ddq_max (no
@@ -323,11 +323,7 @@ def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, mi
     for _ in range(STOP_SEARCH_STEPS):
         end = p + v * (0.5 * T)
         seg = make_segment(t, (p, v, a), t + T, (end, zero, zero), QUINTIC)
-        taus = np.linspace(0.0, T, max(3, int(T / CHECK_PERIOD) + 2))
-        _, vs, acc = seg.sample_many(taus)
-        jerk = np.diff(acc, axis=0) / (taus[1] - taus[0])  # the mean jerk of each sample period
-        worst = max(float(np.max(np.abs(acc) / amax)), float(np.max(np.abs(vs) / vcap)),
-                    float(np.max(np.abs(jerk) / jmax)))
+        worst = _stop_worst(seg, vcap, amax, jmax)
         if best is None or worst < best[0]:
             best = (worst, T, seg, end)
         if worst <= 1.0:
@@ -341,6 +337,18 @@ def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, mi
         T *= 1.1
     _, T, seg, end = best
     return Trajectory([seg, hold_segment(t + T, end)], final=end)
+
+
+def _stop_worst(seg: Segment, vcap: np.ndarray, amax: np.ndarray, jmax: np.ndarray) -> float:
+    """The largest of |v| / vcap, |a| / amax and |jerk| / jmax over the whole segment, exactly:
+    at its ends and where each is stationary.  The jerk bound holds everywhere, so every third
+    difference of positions sampled at any period (what the robot checks) keeps it too."""
+    T = seg.duration
+    jerk = seg.ddc[1:] * _K1[:3, None]
+    taus = np.concatenate(([0.0, T], _roots_inside([seg.ddc, jerk, jerk[1:] * _K1[:2, None]], T)))
+    _, vs, acc = seg.sample_many(taus)
+    js = (taus[:, None] ** np.arange(3)[None, :]) @ jerk
+    return max(float(np.max(np.abs(acc) / amax)), float(np.max(np.abs(vs) / vcap)), float(np.max(np.abs(js) / jmax)))
 
 
 # ---------------------------------------------------------------------------------------------
