@@ -807,6 +807,43 @@ def test_a_peak_between_control_periods_is_found():
     check([tr.make_segment(0.0, (q0, np.zeros(7), np.zeros(7)), T, (q1, np.zeros(7), np.zeros(7)), tr.QUINTIC)])
 
 
+def _peak_inside(quantity, sign, excess):
+    """A segment of joint 1 whose position, velocity or acceleration peaks inside it (its ends are
+    well within the limits) at (1 + excess) times the limit, on the side ``sign``."""
+    q0, z = np.array(START_POSE), np.zeros(7)
+    q1, v0, v1 = q0.copy(), z.copy(), z.copy()
+    if quantity == "position":  # a parabola (cubic, v1 = -v0): its peak v0 T / 4 past the start
+        T, v = 0.1, 0.4
+        bound = FCI_LIMITS.q_max[0] if sign > 0 else FCI_LIMITS.q_min[0]
+        span = 1e-9 * (1.0 + max(abs(FCI_LIMITS.q_min[0]), abs(FCI_LIMITS.q_max[0])))
+        q0[0] = bound + sign * (excess * span - v * T / 4)
+        q1[0] = q0[0]
+        v0[0], v1[0] = sign * v, -sign * v
+        return tr.make_segment(0.0, (q0, v0, z), T, (q1, v1, z), tr.CUBIC), T / 2
+    if quantity == "velocity":  # rest to rest, quintic: 1.875 d / T at T / 2
+        T = 0.5
+        q1[0] += sign * (1 + excess) * FCI_LIMITS.dq_max[0] * T / 1.875
+        return tr.make_segment(0.0, (q0, z, z), T, (q1, z, z), tr.QUINTIC), T / 2
+    # rest to rest, quintic: 10 sqrt(3) / 3 d / T^2 at (1/2 - sqrt(3)/6) T
+    T = 0.3
+    q1[0] += sign * (1 + excess) * FCI_LIMITS.ddq_max[0] * T * T / (10 * math.sqrt(3) / 3)
+    return tr.make_segment(0.0, (q0, z, z), T, (q1, z, z), tr.QUINTIC), (0.5 - math.sqrt(3) / 6) * T
+
+
+@pytest.mark.parametrize("quantity", ["position", "velocity", "acceleration"])
+@pytest.mark.parametrize("sign", [1, -1])
+def test_a_limit_passed_only_inside_a_segment_is_refused_at_its_peak(quantity, sign):
+    seg, when = _peak_inside(quantity, sign, 1e-5 if quantity != "position" else 2.0)
+    ends = seg.sample_many(np.array([0.0, seg.duration]))
+    assert np.all(np.abs(ends[1][:, 0]) < FCI_LIMITS.dq_max[0]) and np.all(np.abs(ends[2][:, 0]) < FCI_LIMITS.ddq_max[0])
+    with pytest.raises(tr.TrajectoryError) as e:
+        check([seg])
+    word = {"position": "would reach", "velocity": "rad/s at", "acceleration": "rad/s^2 at"}[quantity]
+    assert str(e.value).startswith("panda_joint1 ") and word in str(e.value) and f"at {when:.3f} s" in str(e.value)
+    seg, _ = _peak_inside(quantity, sign, -1e-5 if quantity != "position" else -0.5)
+    check([seg])  # just within: accepted
+
+
 def test_the_hull_bounds_a_polynomial_and_meets_it_at_the_ends():
     rng = np.random.default_rng(7)
     for _ in range(50):
