@@ -201,6 +201,10 @@ _EXACT_TOL = ("precision only: an error exactly equal to the tolerance (to the l
               "given one more iteration by the other")
 _EXACT_LIMIT = ("precision only: a value exactly equal to the limit (times 1 + 1e-9, or plus the position "
                 "slack), to the last bit, is accepted by one and refused by the other")
+_HULL_PICKS_MORE = ("the hull test only picks the joints whose stationary points are solved for; a looser or "
+                    "inclusive test picks more, whose extra samples are points of the same segment (every joint "
+                    "picked by the original is picked too, so each one's maximum is still sampled): the same "
+                    "refusals and, but for a tie to the last bit, the same message")
 _EXACT_TOL_JTC = ("precision only: an error exactly equal to the tolerance, to the last bit, is a violation for one "
                   "and not the other")
 _TINY_ACCELERATION = ("precision only: the branch is taken when |a| is at most machine epsilon (2.2e-16), where "
@@ -714,10 +718,28 @@ EQUIVALENT: dict = {
         ("goal_tolerances", "dtype=float)", ", )", _FLOAT_ARGS + " (Tolerances holds float arrays)"),
         ("_check_waypoints", "(v > np.asarray(limits.dq_max)", "(v >= np.asarray(limits.dq_max)", _EXACT_LIMIT),
         ("_check_waypoints", "(a > np.asarray(limits.ddq_max)", "(a >= np.asarray(limits.ddq_max)", _EXACT_LIMIT),
-        ("_check_motion", "np.abs(v) > vmax", "np.abs(v) >= vmax", _EXACT_LIMIT),
-        ("_check_motion", "np.abs(a) > amax", "np.abs(a) >= amax", _EXACT_LIMIT),
-        ("_check_motion", "(p < lo - span) | (p > hi + span)", "(p <= lo - span)", _EXACT_LIMIT),
-        ("_check_motion", "(p < lo - span) | (p > hi + span)", "(p >= hi + span)", _EXACT_LIMIT),
+        ("_check_motion", "(p_lo < lo - span)", "(p_lo <= lo - span)", _HULL_PICKS_MORE),
+        ("_check_motion", "(p_lo < lo - span)", "(p_lo < lo + span)", _HULL_PICKS_MORE),
+        ("_check_motion", "(p_hi > hi + span)", "(p_hi >= hi + span)", _HULL_PICKS_MORE),
+        ("_check_motion", "(p_hi > hi + span)", "(p_hi > hi - span)", _HULL_PICKS_MORE),
+        ("_check_motion", "(v_lo < -vmax)", "(v_lo <= -vmax)", _HULL_PICKS_MORE),
+        ("_check_motion", "(v_lo < -vmax)", "(v_lo < +vmax)", _HULL_PICKS_MORE),
+        ("_check_motion", "(v_hi > vmax)", "(v_hi >= vmax)", _HULL_PICKS_MORE),
+        ("_check_motion", "(a_lo < -amax)", "(a_lo <= -amax)", _HULL_PICKS_MORE),
+        ("_check_motion", "(a_lo < -amax)", "(a_lo < +amax)", _HULL_PICKS_MORE),
+        ("_check_motion", "(a_hi > amax)", "(a_hi >= amax)", _HULL_PICKS_MORE),
+        ("_check_motion", "if np.max(beyond) > 0.0:", "if np.max(beyond) >= 0.0:", _EXACT_LIMIT),
+        ("_check_motion", "if np.max(ratio) > 1.0:", "if np.max(ratio) >= 1.0:", _EXACT_LIMIT),
+        ("_roots_inside", "> 1e-12 * np.max(np.abs(Q), axis=1)", "> 1e-12 / np.max(np.abs(Q), axis=1)",
+         "precision only: the threshold decides whether a negligible leading coefficient is dropped; kept, it "
+         "adds a root far outside (0, 1) and leaves the others as they are (LAPACK balances the companion matrix: "
+         "-500 + 1000 s + 1e-10 s^2 gives 0.5 exactly either way)"),
+        ("_roots_inside", "Q = Q[:, :D + 1]", "Q = Q[:, :D + 2]", "the extra column (where there is one) is above "
+         "every row's degree, zero, and the companion matrix reads columns 0 to D - 1 only"),
+        ("_roots_inside", "for d in range(int(degree.min()), D):", "for d in range(D):", "no row has a degree below "
+         "the smallest: the extra rounds select no row and change nothing"),
+        ("_roots_inside", "np.abs(z.imag) <= 1e-9", "np.abs(z.imag) < 1e-9", "precision only: a root whose "
+         "imaginary part is 1e-9 to the last bit"),
         ("path_violation", "(np.abs(err) > lim)", "(np.abs(err) >= lim)", _EXACT_TOL_JTC),
         ("goal_violation", "(np.abs(err) > lim)", "(np.abs(err) >= lim)", _EXACT_TOL_JTC),
         ("rebridge", "if t_end - t < CHECK_PERIOD:", "if t_end - t <= CHECK_PERIOD:", "precision only: the first "
@@ -735,7 +757,6 @@ EQUIVALENT: dict = {
          "which make_segment broadcasts like the zero vector"),
         ("stop_trajectory", "last, rising = math.inf, 0", "last, rising = math.inf, 1", "the first step sets rising "
          "again (no violation is above math.inf), so its start value is never used"),
-        ("stop_trajectory", "/ (taus[1] - taus[0])", "/ (taus[1] + taus[0])", "taus[0] is 0"),
         ("stop_trajectory", "worst < best[0]:", "worst <= best[0]:", "precision only: two durations' violations "
          "equal to the last bit"),
         ("stop_trajectory", "if worst <= 1.0:", "if worst < 1.0:", _EXACT_LIMIT),

@@ -844,6 +844,30 @@ def test_a_limit_passed_only_inside_a_segment_is_refused_at_its_peak(quantity, s
     check([seg])  # just within: accepted
 
 
+def test_an_acceleration_past_its_limit_on_one_side_only_inside_a_segment_is_refused():
+    # from rest to 9 d / T at the end (quintic, a = 0 at both ends): the acceleration is >= 0 all
+    # along and peaks inside; scaled to 1 + 1e-5 times ddq_max of joint 1
+    T, z = 0.2, np.zeros(7)
+
+    def seg(scale):
+        d = scale * 0.208
+        q0 = np.array(START_POSE)
+        q1, v1 = q0.copy(), z.copy()
+        q1[0] += d
+        v1[0] = 1.8 * d / T
+        return tr.make_segment(0.0, (q0, z, z), T, (q1, v1, z), tr.QUINTIC)
+
+    taus = np.linspace(0.0, T, 20001)
+    a = seg(1.0).sample_many(taus)[2][:, 0]
+    assert a.min() > -1e-9 and a[0] == pytest.approx(0.0, abs=1e-9) and a[-1] == pytest.approx(0.0, abs=1e-9)
+    scale = (1 + 1e-5) * FCI_LIMITS.ddq_max[0] / a.max()
+    with pytest.raises(tr.TrajectoryError) as e:
+        check([seg(scale)])
+    assert str(e.value).startswith(f"panda_joint1 would need {FCI_LIMITS.ddq_max[0] * (1 + 1e-5):.4g} rad/s^2 at "
+                                   f"{taus[np.argmax(a)]:.3f} s")
+    check([seg(scale * (1 - 2e-5))])
+
+
 def test_the_hull_bounds_a_polynomial_and_meets_it_at_the_ends():
     rng = np.random.default_rng(7)
     for _ in range(50):
@@ -856,8 +880,22 @@ def test_the_hull_bounds_a_polynomial_and_meets_it_at_the_ends():
         ends = values[[0, -1]]
         assert np.all(lo <= ends.min(axis=0) + 1e-12) and np.all(hi >= ends.max(axis=0) - 1e-12)
     # a line's hull is its two ends
-    lo, hi = tr._hull(np.array([[1.0], [-2.0]]), 0.5)
+    lo, hi = tr._hull(np.array([[1.0], [-2.0], [0.0], [0.0]]), 0.5)
     assert lo[0] == 0.0 and hi[0] == 1.0
+
+
+def test_the_bernstein_matrix_converts_power_coefficients():
+    np.testing.assert_allclose(tr._bernstein_matrix(3), [[1, 0, 0], [1, 0.5, 0], [1, 1, 1]], atol=0)
+    np.testing.assert_allclose(tr._bernstein_matrix(4), [[1, 0, 0, 0], [1, 1 / 3, 0, 0], [1, 2 / 3, 1 / 3, 0],
+                                                          [1, 1, 1, 1]], rtol=1e-15)
+    rng = np.random.default_rng(3)
+    for k in range(2, 7):
+        n = k - 1
+        q = rng.normal(size=k)
+        b = tr._bernstein_matrix(k) @ q
+        for s in rng.uniform(0.0, 1.0, 5):  # the Bernstein form is the same polynomial
+            bern = sum(b[i] * math.comb(n, i) * s ** i * (1 - s) ** (n - i) for i in range(k))
+            assert bern == pytest.approx(sum(q[j] * s ** j for j in range(k)), abs=1e-12)
 
 
 def test_the_roots_inside_a_segment_are_the_real_ones_strictly_inside():
@@ -877,6 +915,14 @@ def test_the_roots_inside_a_segment_are_the_real_ones_strictly_inside():
     np.testing.assert_allclose(tr._roots_inside([tiny], 1.0), [0.5], atol=1e-12)
     assert tr._roots_inside([np.zeros((3, 2))], 1.0).size == 0
     assert tr._roots_inside([np.zeros((3, 0))], 1.0).size == 0
+    # complex roots are not roots, even with their real part inside: (s - 0.5)^2 + 0.25
+    assert tr._roots_inside([np.array([[0.5], [-1.0], [1.0]])], 1.0).size == 0
+    # roots exactly at the ends are not inside: s and s - 1
+    assert tr._roots_inside([np.array([[0.0, -1.0], [1.0, 1.0]])], 1.0).size == 0
+    # a linear and a quartic one together (the linear one raised by (s - 2) twice, three times)
+    quartic = np.polynomial.polynomial.polyfromroots([0.1, 0.3, 0.6, 0.9])
+    both = [np.array([[-0.45], [1.0]]), quartic[:, None]]
+    np.testing.assert_allclose(tr._roots_inside(both, 1.0), [0.1, 0.3, 0.45, 0.6, 0.9], atol=1e-9)
 
 
 def test_refusals_name_the_worst_value_of_the_segment_and_when_relative_to_the_goal_start():
@@ -1151,6 +1197,31 @@ def test_a_stop_keeps_its_limits_everywhere_not_only_at_samples():
         assert np.all(np.abs(acc) <= am * (1 + 1e-9))
         assert np.all(np.abs(vs) <= np.maximum(vm, np.abs(v)) * (1 + 1e-9))
         assert np.all(np.abs(jerk) <= jm * (1 + 1e-9)), (v, a, np.max(np.abs(jerk) / jm))
+
+
+def test_a_stop_is_the_first_duration_of_its_search_that_keeps_the_limits():
+    # the duration before it on the grid (10 % shorter) breaks a limit somewhere: densely sampled
+    rng = np.random.default_rng(1)
+    vm, am, jm = (np.asarray(x) for x in (FCI_LIMITS.dq_max, FCI_LIMITS.ddq_max, FCI_LIMITS.dddq_max))
+    shorter_ones = 0
+    for _ in range(200):
+        v = rng.uniform(-1, 1, 7) * vm * rng.uniform(0, 1)
+        a = rng.uniform(-1, 1, 7) * am * rng.uniform(0, 1)
+        T = tr.stop_trajectory(0.0, (START_POSE, v, a)).segments[0].duration
+        T0 = max(float(np.max(np.abs(v) / am)), 1e-3)
+        if T < T0 * 1.05:
+            continue  # the first duration tried: nothing shorter was
+        shorter_ones += 1
+        Ts = T / 1.1
+        p = np.asarray(START_POSE)
+        seg = tr.make_segment(0.0, (p, v, a), Ts, (p + v * 0.5 * Ts, np.zeros(7), np.zeros(7)), tr.QUINTIC)
+        taus = np.linspace(0.0, Ts, 8001)
+        _, vs, acc = seg.sample_many(taus)
+        jerk = (taus[:, None] ** np.arange(3)[None, :]) @ (seg.ddc[1:] * np.array([1.0, 2.0, 3.0])[:, None])
+        worst = max(np.max(np.abs(acc) / am), np.max(np.abs(vs) / np.maximum(vm, np.abs(v))),
+                    np.max(np.abs(jerk) / jm))
+        assert worst > 1.0, (v, a, T, worst)
+    assert shorter_ones > 100
 
 
 @pytest.mark.parametrize("v_scale", [0.3, 0.9])

@@ -143,20 +143,23 @@ class Segment:
         return pw @ self.c, pw[:, :5] @ self.dc, pw[:, :4] @ self.ddc
 
 
-_BERNSTEIN = {}
+def _bernstein_matrix(k: int) -> np.ndarray:
+    """B with ``b = B @ q``: the Bernstein coefficients on [0, 1] of the polynomial of degree
+    k - 1 whose power coefficients are q (b_i = sum_(j <= i) C(i, j) / C(k - 1, j) q_j)."""
+    n = k - 1
+    return np.array([[math.comb(i, j) / math.comb(n, j) if j <= i else 0.0 for j in range(k)] for i in range(k)])
+
+
+#: By number of coefficients: a segment's positions (6), velocities (5) and accelerations (4).
+_BERNSTEIN = {k: _bernstein_matrix(k) for k in (4, 5, 6)}
 
 
 def _hull(P: np.ndarray, T: float) -> tuple:
-    """(lower, upper), per column, bounds of the polynomial ``sum_k P[k] tau^k`` over [0, T]: its
-    Bernstein coefficients on the interval, whose hull holds the curve (equal at the ends)."""
+    """(lower, upper), per column, bounds of the polynomial ``sum_k P[k] tau^k`` over [0, T] (P
+    has 4 to 6 rows): its Bernstein coefficients on the interval, whose hull holds the curve
+    (equal at the ends)."""
     k = P.shape[0]
-    B = _BERNSTEIN.get(k)
-    if B is None:
-        n = k - 1
-        B = np.array([[math.comb(i, j) / math.comb(n, j) if j <= i else 0.0 for j in range(k)]
-                      for i in range(k)])
-        _BERNSTEIN[k] = B
-    b = B @ (P * (T ** np.arange(k))[:, None])
+    b = _BERNSTEIN[k] @ (P * (T ** np.arange(k))[:, None])
     return b.min(axis=0), b.max(axis=0)
 
 
@@ -340,12 +343,17 @@ def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, mi
 
 
 def _stop_worst(seg: Segment, vcap: np.ndarray, amax: np.ndarray, jmax: np.ndarray) -> float:
-    """The largest of |v| / vcap, |a| / amax and |jerk| / jmax over the whole segment, exactly:
-    at its ends and where each is stationary.  The jerk bound holds everywhere, so every third
-    difference of positions sampled at any period (what the robot checks) keeps it too."""
+    """The largest of |v| / vcap, |a| / amax and |jerk| / jmax over the whole stop segment,
+    exactly: |v| and |a| at the ends and where each is stationary, the jerk at the ends.
+
+    The jerk of a stop (from v0, a0 to rest at p + v0 T / 2) is, per joint, in s = tau / T and with
+    A = a0 T: T^2 j(s) = -6 v0 - 9 A + (12 v0 + 36 A) s - 30 A s^2.  Its vertex is inside (0, 1)
+    only for x = v0 / A in (-3, 2), where its value over A, 1.2 x^2 + 1.2 x + 1.8, is below
+    max(|6 x + 9|, |6 x - 3|), the ends': the ends bound the jerk.  A jerk bound everywhere bounds
+    every third difference of positions sampled at any period (what the robot checks)."""
     T = seg.duration
     jerk = seg.ddc[1:] * _K1[:3, None]
-    taus = np.concatenate(([0.0, T], _roots_inside([seg.ddc, jerk, jerk[1:] * _K1[:2, None]], T)))
+    taus = np.concatenate(([0.0, T], _roots_inside([seg.ddc, jerk], T)))
     _, vs, acc = seg.sample_many(taus)
     js = (taus[:, None] ** np.arange(3)[None, :]) @ jerk
     return max(float(np.max(np.abs(acc) / amax)), float(np.max(np.abs(vs) / vcap)), float(np.max(np.abs(js) / jmax)))
