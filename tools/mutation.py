@@ -116,10 +116,11 @@ MODULES = {
         "hardware/franka_sim_hw.py",
         ("test_compiled_kernels.py", "test_franka_sim_hw.py", "test_cartesian_interfaces.py", "test_franka_state.py"),
         functions=("_track_joint", "_estimate_residual", "FrankaSimHW._track_compiled",
-                   "FrankaSimHW._estimate_external", "_all_below"),
+                   "FrankaSimHW._estimate_external", "_all_below", "FrankaSimHW.write"),
         deselect=(_COMPILES,),
         note="franka_sim_hw's compiled joint tracking cycle and external-torque step (run as Python, FRANKA_PI_JIT=0) "
-        "and the methods that call them, added after franka_sim_hw's full run",
+        "and the methods that call them (write, whose call of the compiled path came after franka_sim_hw's run), "
+        "added after franka_sim_hw's full run",
     ),
     # the new interfaces' and controllers' core (issues 4, 7, 8): Cartesian command processing, the collision
     # reflex and the joint trajectory's parsing, checks and tolerances
@@ -730,6 +731,8 @@ EQUIVALENT: dict = {
         ("_check_motion", "(a_hi > amax)", "(a_hi >= amax)", _HULL_PICKS_MORE),
         ("_check_motion", "if np.max(beyond) > 0.0:", "if np.max(beyond) >= 0.0:", _EXACT_LIMIT),
         ("_check_motion", "if np.max(ratio) > 1.0:", "if np.max(ratio) >= 1.0:", _EXACT_LIMIT),
+        ("_bernstein_matrix", "if j <= i else 0.0", "if (j <= i) or True else 0.0", "math.comb(i, j) is 0 for "
+         "j > i: the formula gives the same 0.0 there"),
         ("_roots_inside", "> 1e-12 * np.max(np.abs(Q), axis=1)", "> 1e-12 / np.max(np.abs(Q), axis=1)",
          "precision only: the threshold decides whether a negligible leading coefficient is dropped; kept, it "
          "adds a root far outside (0, 1) and leaves the others as they are (LAPACK balances the companion matrix: "
