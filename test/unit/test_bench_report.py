@@ -1,7 +1,10 @@
 """make bench's report pieces that need no measurement: one section of BENCHMARKS.md replaced alone
 (``--only camera``), and the camera section's figures."""
 
-from franka_robot_controller_pi.evaluation.bench import CAMERA_SECTION_TITLE, camera_section, replace_section
+import pytest
+
+from franka_robot_controller_pi.evaluation.bench import (CAMERA_SECTION_TITLE, camera_section, engine_steps,
+                                                       ratio_rows, replace_section)
 
 DOC = "# Benchmarks\n\nintro\n\n## Loop speed\n\nfast\n\n## Wrist camera\n\nold camera\n\n## Controller manager\n\nok\n"
 
@@ -34,3 +37,14 @@ def test_camera_section_reports_the_pairs_cpu_and_frame_cost():
                   "| 0.290 / 0.300 s |", "| 1.030 | ≤ 1.1 |", "2.80x 2.90x", "| 12.00 / 4.10 |",
                   "| depth render | 40.0 | 50.0 | 60.0 |", "at most 10.0 frames per second", "--only camera"):
         assert piece in text, piece
+
+
+def test_speeds_are_also_given_in_bare_engine_steps_per_simulated_millisecond():
+    # 8x with a 41.7 us engine step: 125 us a simulated ms, 3.00 steps; on issue 13's machine (47x) the
+    # goals 20x and 15x are 2.35 and 3.13 steps
+    assert engine_steps(8.0, 41.7) == pytest.approx(125.0 / 41.7)
+    rows = ratio_rows(8.0, {"speed": 4.0, "cpu_per_sim_s": 0.125}, 41.7)
+    assert rows[0].endswith("| 3.00 | ≤ 2.35 |") and "in-process loop" in rows[0]
+    assert rows[1].endswith("| 6.00 | ≤ 3.13 |") and "the node" in rows[1]
+    assert rows[2].endswith("| 3.00 | ≤ 3.13 |") and "CPU time" in rows[2]
+    assert len(ratio_rows(8.0, {"speed": 4.0}, 41.7)) == 2

@@ -683,6 +683,32 @@ def _speeds(runs) -> str:
     return " ".join(f"{r['speed']:.2f}x" for r in runs)
 
 
+#: Issue 13's machine: its bare engine made 47x real time (21 µs a step); its goals there, 20x in-process and
+#: 15x through the node, are these costs per simulated millisecond in bare engine steps.
+ISSUE_BARE_SPEED = 47.0
+GOAL_INPROCESS, GOAL_NODE = 20.0, 15.0
+
+
+def engine_steps(speed: float, bare_us: float) -> float:
+    """Wall time per simulated millisecond at ``speed`` (x real time), in bare engine steps of ``bare_us``."""
+    return 1000.0 / (speed * bare_us)
+
+
+def ratio_rows(inprocess_speed: float, node: dict, bare_us: float) -> list:
+    """The speed goals as the issue's ratio: the cost of a simulated millisecond in bare engine steps
+    of the same run, beside what 20x and 15x were on issue 13's machine."""
+    inproc_goal, node_goal = ISSUE_BARE_SPEED / GOAL_INPROCESS, ISSUE_BARE_SPEED / GOAL_NODE
+    rows = [
+        f"| wall time per simulated ms in bare engine steps, in-process loop (20x on issue 13's machine, whose bare "
+        f"engine made {ISSUE_BARE_SPEED:g}x) | {engine_steps(inprocess_speed, bare_us):.2f} | ≤ {inproc_goal:.2f} |",
+        f"| wall time per simulated ms in bare engine steps, the node (15x there) | "
+        f"{engine_steps(node['speed'], bare_us):.2f} | ≤ {node_goal:.2f} |"]
+    if node.get("cpu_per_sim_s"):
+        rows.append(f"| the node's CPU time per simulated ms (all its threads) in bare engine steps | "
+                    f"{node['cpu_per_sim_s'] * 1e3 / bare_us:.2f} | ≤ {node_goal:.2f} |")
+    return rows
+
+
 def report(res: dict, args) -> str:
     c, r, m, lat = res["cycle"], res["realtime"], res["manager"], res["latency"]
     fmt = lambda d: f"{d['median']:.1f} | {d['p99']:.1f} | {d['max']:.1f}"  # noqa: E731
@@ -708,7 +734,8 @@ def report(res: dict, args) -> str:
         *([f"| bare engine (PyBullet step + joint read under torque control, in blocks alternating with the "
            f"cycle's), median µs | "
            f"{res['bare']['median']:.1f} | |",
-           f"| cycle median / bare engine median | {c['cycle']['median'] / res['bare']['median']:.2f}x | ≤ 2.5x |"]
+           f"| cycle median / bare engine median | {c['cycle']['median'] / res['bare']['median']:.2f}x | ≤ 2.5x |",
+           *ratio_rows(c["speed"], res["node"], res["bare"]["median"])]
           if "bare" in res else []),
         f"| real-time loop: scheduling; the vCPU's idle polling | {r.get('scheduling', '?')}; "
         f"{r.get('idle_polling', '?')} | as the node in real time |",
