@@ -853,18 +853,18 @@ def test_switch_timeout_defaults_to_the_managers_bound():
 
 def test_a_request_the_loop_finds_past_its_deadline_is_withdrawn_with_the_reason(monkeypatch):
     """The loop, not the waiting call, withdraws it: a clock that reads 0 in the calling thread
-    (so the call waits its 0.5 s) and 1 s in the loop's (past the deadline at the first update)."""
+    (so the call would wait its 30 s) and 60 s in the loop's (past the deadline at the first update)."""
     from franka_robot_controller_pi.control import controller_manager as cm_module
     rig = Rig()
     rig.load("pos")
     caller = {}
 
     def clock():
-        return 0.0 if threading.current_thread() is caller.get("thread") else 1.0
+        return 0.0 if threading.current_thread() is caller.get("thread") else 60.0
 
     monkeypatch.setattr(cm_module._time, "monotonic", clock)
     box = {}
-    t = threading.Thread(target=lambda: box.setdefault("r", rig.cm.switch_controller(["pos"], [], STRICT, False, 0.5)))
+    t = threading.Thread(target=lambda: box.setdefault("r", rig.cm.switch_controller(["pos"], [], STRICT, False, 30.0)))
     caller["thread"] = t
     t.start()
     end = time.perf_counter() + 5.0
@@ -875,7 +875,7 @@ def test_a_request_the_loop_finds_past_its_deadline_is_withdrawn_with_the_reason
     assert rig.cm._pending is None
     t.join(5.0)
     r = box["r"]
-    assert not r.ok and "not applied: it was not applied within 0.5 s (wall clock" in r.message, r.message
+    assert not r.ok and "not applied: it was not applied within 30 s (wall clock" in r.message, r.message
     assert rig.state("pos") == "initialized"
 
 

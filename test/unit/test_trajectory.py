@@ -839,13 +839,16 @@ def test_a_limit_passed_only_inside_a_segment_is_refused_at_its_peak(quantity, s
     with pytest.raises(tr.TrajectoryError) as e:
         check([seg])
     word = {"position": "would reach", "velocity": "rad/s at", "acceleration": "rad/s^2 at"}[quantity]
-    assert str(e.value).startswith("panda_joint1 ") and word in str(e.value) and f"at {when:.3f} s" in str(e.value)
+    # the acceleration of a quintic from rest to rest peaks twice as high, at when and T - when
+    times = {f"at {when:.3f} s", f"at {seg.duration - when:.3f} s"} if quantity == "acceleration" else {f"at {when:.3f} s"}
+    assert str(e.value).startswith("panda_joint1 ") and word in str(e.value)
+    assert any(t in str(e.value) for t in times), (str(e.value), times)
     seg, _ = _peak_inside(quantity, sign, -1e-5 if quantity != "position" else -0.5)
     check([seg])  # just within: accepted
 
 
 def test_an_acceleration_past_its_limit_on_one_side_only_inside_a_segment_is_refused():
-    # from rest to 9 d / T at the end (quintic, a = 0 at both ends): the acceleration is >= 0 all
+    # from rest to 1.8 d / T at the end (quintic, a = 0 at both ends): the acceleration is >= 0 all
     # along and peaks inside; scaled to 1 + 1e-5 times ddq_max of joint 1
     T, z = 0.2, np.zeros(7)
 
@@ -868,7 +871,7 @@ def test_an_acceleration_past_its_limit_on_one_side_only_inside_a_segment_is_ref
     check([seg(scale * (1 - 2e-5))])
 
 
-def test_the_hull_bounds_a_polynomial_and_meets_it_at_the_ends():
+def test_the_hull_bounds_a_polynomial():
     rng = np.random.default_rng(7)
     for _ in range(50):
         T = float(rng.uniform(1e-4, 3.0))
@@ -908,7 +911,9 @@ def test_the_roots_inside_a_segment_are_the_real_ones_strictly_inside():
     P[:2, 3] = [-0.4, 1.0]
     roots = tr._roots_inside([P], 1.0)
     np.testing.assert_allclose(roots, [0.2, 0.4, 0.7], atol=1e-12)
-    assert tr._roots_inside([P], 0.2).size == 0  # 0.2 is an end, not inside
+    # over (0, 0.2) only the end 0.2 is near: it is left out, or found within rounding of the end
+    near_end = tr._roots_inside([P], 0.2)
+    assert near_end.size <= 1 and np.all(np.abs(near_end - 0.2) < 1e-12)
     np.testing.assert_allclose(tr._roots_inside([P[:, :1], P[:, 3:]], 2.0), [0.2, 0.4, 0.7, 1.5], atol=1e-12)
     # a leading coefficient negligible against the rest: the degree drops (no root near 1e13)
     tiny = np.array([[-0.5], [1.0], [1e-14]])
@@ -923,6 +928,26 @@ def test_the_roots_inside_a_segment_are_the_real_ones_strictly_inside():
     quartic = np.polynomial.polynomial.polyfromroots([0.1, 0.3, 0.6, 0.9])
     both = [np.array([[-0.45], [1.0]]), quartic[:, None]]
     np.testing.assert_allclose(tr._roots_inside(both, 1.0), [0.1, 0.3, 0.45, 0.6, 0.9], atol=1e-9)
+
+
+def test_a_root_next_to_a_negligible_leading_coefficient_is_found_accurately():
+    # (s - 0.49)(1 + 1e-11 s): the companion matrix alone put the root at 0.48999 (off by 1e-5)
+    P = np.polynomial.polynomial.polymul([-0.49, 1.0], [1.0, 1e-11])[:, None]
+    np.testing.assert_allclose(tr._roots_inside([P], 1.0), [0.49], atol=1e-13)
+
+
+def test_an_almost_parabolic_overshoot_a_little_past_a_limit_is_refused():
+    # 10 s from q (v = 1) back to q (v = -(1 + 1.4e-12)), cubic: its peak, 3.11e-8 rad past q_max (8 times the
+    # slack), was missed when the companion matrix misplaced the root of the velocity by 0.6 ms
+    hi = FCI_LIMITS.q_max[0]
+    q = np.array(START_POSE)
+    q[0] = hi - 2.5 + 3.11e-8
+    v0, v1 = np.zeros(7), np.zeros(7)
+    v0[0], v1[0] = 1.0, -(1 + 1.4e-12)
+    seg = tr.make_segment(1.0, (q, v0, np.zeros(7)), 11.0, (q, v1, np.zeros(7)), tr.CUBIC)
+    with pytest.raises(tr.TrajectoryError) as e:
+        check([seg])
+    assert str(e.value).startswith("panda_joint1 would reach 2.8973 rad at 6.000 s")
 
 
 def test_refusals_name_the_worst_value_of_the_segment_and_when_relative_to_the_goal_start():
@@ -1204,9 +1229,15 @@ def test_a_stop_is_the_first_duration_of_its_search_that_keeps_the_limits():
     rng = np.random.default_rng(1)
     vm, am, jm = (np.asarray(x) for x in (FCI_LIMITS.dq_max, FCI_LIMITS.ddq_max, FCI_LIMITS.dddq_max))
     shorter_ones = 0
-    for _ in range(200):
-        v = rng.uniform(-1, 1, 7) * vm * rng.uniform(0, 1)
-        a = rng.uniform(-1, 1, 7) * am * rng.uniform(0, 1)
+    # also states where the jerk at the ends decides: slow, not accelerating (where 6 |v| / T^2 is that jerk
+    # exactly), and at rest accelerating
+    slow = [(np.full(7, x), np.zeros(7)) for x in (1e-3, 3e-3, 0.01, 0.02, 0.05)]
+    accelerating = [(np.zeros(7), am * x) for x in (0.1, 0.5, 1.0)]
+    # v = -a T / 2 at T = 6 |a| / jmax: both ends' jerk exactly dddq_max there (the bound is tight)
+    accelerating += [(-3.0 * am * x * np.abs(am * x) / jm, am * x) for x in (0.3, 0.6, 1.0)]
+    random = [(rng.uniform(-1, 1, 7) * vm * rng.uniform(0, 1), rng.uniform(-1, 1, 7) * am * rng.uniform(0, 1))
+              for _ in range(200)]
+    for v, a in slow + accelerating + random:
         T = tr.stop_trajectory(0.0, (START_POSE, v, a)).segments[0].duration
         T0 = max(float(np.max(np.abs(v) / am)), 1e-3)
         if T < T0 * 1.05:
@@ -1222,6 +1253,22 @@ def test_a_stop_is_the_first_duration_of_its_search_that_keeps_the_limits():
                     np.max(np.abs(jerk) / jm))
         assert worst > 1.0, (v, a, T, worst)
     assert shorter_ones > 100
+
+
+def test_no_stop_shorter_than_the_jerk_bound_keeps_the_jerk_at_its_ends():
+    # what lets the search skip durations unbuilt: under max(6 |a| / jmax, sqrt(6 |v| / jmax)) the jerk at
+    # one end of the stop is above dddq_max (for a = 0 the bound is the jerk at both ends exactly)
+    rng = np.random.default_rng(4)
+    jm = np.asarray(FCI_LIMITS.dddq_max)
+    for _ in range(300):
+        v = rng.uniform(-1, 1, 7) * np.asarray(FCI_LIMITS.dq_max) * rng.uniform(0, 1) ** 3
+        a = rng.uniform(-1, 1, 7) * np.asarray(FCI_LIMITS.ddq_max) * rng.uniform(0, 1) ** 3 * (rng.uniform() < 0.7)
+        T_j = max(np.max(6 * np.abs(a) / jm), math.sqrt(np.max(6 * np.abs(v) / jm)))
+        T = T_j * 0.999
+        p = np.asarray(START_POSE)
+        seg = tr.make_segment(0.0, (p, v, a), T, (p + v * 0.5 * T, np.zeros(7), np.zeros(7)), tr.QUINTIC)
+        jerk = (np.array([0.0, T])[:, None] ** np.arange(3)[None, :]) @ (seg.ddc[1:] * np.array([1.0, 2.0, 3.0])[:, None])
+        assert np.max(np.abs(jerk) / jm) > 1.0
 
 
 @pytest.mark.parametrize("v_scale", [0.3, 0.9])

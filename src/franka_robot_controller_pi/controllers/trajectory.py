@@ -67,7 +67,7 @@ ERROR_CODE_NAMES = {
 }
 
 LINEAR, CUBIC, QUINTIC, HOLD = "linear", "cubic", "quintic", "hold"
-#: The control period (s): a stop's jerk is checked per period; a bridge must start one ahead.
+#: The control period (s): a bridge must start at least one ahead.
 CHECK_PERIOD = 1e-3
 #: Durations a stop tries, each 10 % longer: from |v|/ddq_max to ~1.1^120 = 9e4 times that.
 STOP_SEARCH_STEPS = 120
@@ -170,7 +170,10 @@ def _roots_inside(polys, T: float) -> np.ndarray:
     Each is solved in ``s = tau / T`` (coefficients P[k] T^k): a leading coefficient below 1e-12
     of the polynomial's largest counts as zero (the degree drops); each is raised to the largest
     degree by factors (s - 2), whose root is outside (0, 1), so that one batch of companion
-    matrices' eigenvalues solves them all.  Roots within 1e-9 of the real axis count as real.
+    matrices' eigenvalues solves them all.  Eigenvalues within 1e-6 of the real axis and near
+    [0, 1] are taken (an extra candidate is only one more point of the curve to look at) and polished by Newton
+    steps on the polynomial itself: a leading coefficient just above the cut puts the companion
+    matrix's small root off by up to eps / lead (1e-5 for 1e-11).
     """
     width = max(P.shape[0] for P in polys)
     Q = np.zeros((sum(P.shape[1] for P in polys), width))
@@ -187,6 +190,8 @@ def _roots_inside(polys, T: float) -> np.ndarray:
     Q, degree = Q[keep], degree[keep]
     if Q.shape[0] == 0:
         return np.empty(0)
+    Q[np.arange(width)[None, :] > degree[:, None]] = 0.0  # the negligible leading coefficients dropped
+    own = Q
     D = int(degree.max())
     Q = Q[:, :D + 1] / Q[np.arange(Q.shape[0]), degree][:, None]  # monic
     for d in range(int(degree.min()), D):
@@ -197,9 +202,28 @@ def _roots_inside(polys, T: float) -> np.ndarray:
     companion = np.zeros((Q.shape[0], D, D))
     companion[:, 1:, :-1] = np.eye(D - 1)
     companion[:, :, -1] = -Q[:, :D]
-    z = np.linalg.eigvals(companion).ravel()
-    s = z.real[np.abs(z.imag) <= 1e-9]
+    z = np.linalg.eigvals(companion)
+    real = (np.abs(z.imag) <= 1e-6) & (z.real > -0.25) & (z.real < 1.25)  # the (s - 2) factors' roots left out
+    s = z.real[real]
+    c = own[np.nonzero(real)[0]]  # each candidate's own polynomial
+    dc = c[:, 1:] * np.arange(1, width)
+    f = _polyval_rows(c, s)
+    for _ in range(3):
+        slope = _polyval_rows(dc, s)
+        step = np.divide(f, slope, out=np.zeros_like(f), where=slope != 0.0)
+        s_new = s - step
+        f_new = _polyval_rows(c, s_new)
+        better = np.abs(f_new) < np.abs(f)
+        s, f = np.where(better, s_new, s), np.where(better, f_new, f)
     return np.sort(s[(s > 0.0) & (s < 1.0)]) * T
+
+
+def _polyval_rows(C: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Row r's polynomial ``sum_k C[r, k] s^k`` at s[r] (Horner)."""
+    out = np.zeros_like(s)
+    for k in range(C.shape[1] - 1, -1, -1):
+        out = out * s + C[:, k]
+    return out
 
 
 def make_segment(t0: float, start: tuple, t1: float, end: tuple, kind: str) -> Segment:
@@ -306,7 +330,8 @@ def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, mi
     (stop_trajectory_duration); then hold.
 
     The duration is the shortest that keeps those limits, searched upward from |v|/ddq_max (no
-    stop is shorter) in steps of 10 %: the feasible durations form a window (too short brakes too
+    stop is shorter) in steps of 10 %, the steps shorter than the jerk at the ends allows skipped
+    unbuilt: the feasible durations form a window (too short brakes too
     hard; too long lets the initial acceleration run on, as the end is p + v T / 2), which starts
     below 2|v|/ddq_max when the joint is accelerating.  Where no duration from ``min_duration``
     on keeps the limits (a long minimum with a hard initial acceleration), the least violating
@@ -320,10 +345,17 @@ def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, mi
     vcap = np.maximum(np.asarray(limits.dq_max, dtype=float), np.abs(v))
     jmax = np.asarray(limits.dddq_max, dtype=float)
     T = max(min_duration, float(np.max(np.abs(v) / amax)), 1e-3)
+    # No duration under T_j keeps the jerk at the ends (see _stop_worst: T^2 |j| at the ends is at
+    # least 6 |a| T and 6 |v|): those steps of the search are skipped without building them.
+    T_j = max(float(np.max(6.0 * np.abs(a) / jmax)), math.sqrt(float(np.max(6.0 * np.abs(v) / jmax))))
+    steps = STOP_SEARCH_STEPS
+    while T < T_j and steps > 1:
+        T *= 1.1
+        steps -= 1
     zero = np.zeros_like(p)
     best = None  # (worst ratio to its limit, T, seg, end)
     last, rising = math.inf, 0
-    for _ in range(STOP_SEARCH_STEPS):
+    for _ in range(steps):
         end = p + v * (0.5 * T)
         seg = make_segment(t, (p, v, a), t + T, (end, zero, zero), QUINTIC)
         worst = _stop_worst(seg, vcap, amax, jmax)
@@ -344,7 +376,8 @@ def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, mi
 
 def _stop_worst(seg: Segment, vcap: np.ndarray, amax: np.ndarray, jmax: np.ndarray) -> float:
     """The largest of |v| / vcap, |a| / amax and |jerk| / jmax over the whole stop segment,
-    exactly: |v| and |a| at the ends and where each is stationary, the jerk at the ends.
+    exactly where it is above 1 (at most 1 otherwise): |v| and |a| at the ends and where each is
+    stationary (for the joints whose hull passes the limit), the jerk at the ends.
 
     The jerk of a stop (from v0, a0 to rest at p + v0 T / 2) is, per joint, in s = tau / T and with
     A = a0 T: T^2 j(s) = -6 v0 - 9 A + (12 v0 + 36 A) s - 30 A s^2.  Its vertex is inside (0, 1)
@@ -353,7 +386,10 @@ def _stop_worst(seg: Segment, vcap: np.ndarray, amax: np.ndarray, jmax: np.ndarr
     every third difference of positions sampled at any period (what the robot checks)."""
     T = seg.duration
     jerk = seg.ddc[1:] * _K1[:3, None]
-    taus = np.concatenate(([0.0, T], _roots_inside([seg.ddc, jerk], T)))
+    v_lo, v_hi = _hull(seg.dc, T)  # only the joints that may pass a limit need their stationary points:
+    a_lo, a_hi = _hull(seg.ddc, T)  # the worst is then exact wherever it is above 1
+    polys = [seg.ddc[:, (v_lo < -vcap) | (v_hi > vcap)], jerk[:, (a_lo < -amax) | (a_hi > amax)]]
+    taus = np.concatenate(([0.0, T], _roots_inside(polys, T)))
     _, vs, acc = seg.sample_many(taus)
     js = (taus[:, None] ** np.arange(3)[None, :]) @ jerk
     return max(float(np.max(np.abs(acc) / amax)), float(np.max(np.abs(vs) / vcap)), float(np.max(np.abs(js) / jmax)))
