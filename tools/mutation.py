@@ -561,9 +561,6 @@ EQUIVALENT: dict = {
          "a room of exactly 1e-12 rad the brake needed is v^2/2e-12 per second, which stops every |v| > 2e-9 rad/s "
          "in one period, as the infinite one does"),
         ("FrankaSimHW.*", "self._apply(tau, g)", "self._apply(tau, None)", "_apply does not use g"),
-        ("FrankaSimHW.write", "fci.check_torque(tau_eff, self._tau_cmd_last, self.limits, self.dt)",
-         "self.limits, ))", "self.dt is check_torque's default, the FCI's 1 ms: FrankaSimHW makes its simulation "
-         "with dt = fci.DT (nothing passes it another)"),
         ("FrankaSimHW._hold_cycle", "room = np.where(v > 0,", "room = np.where(v >= 0,", "only a joint at rest "
          "(v == 0) changes side, and its room enters only v^2/2room = 0 (or the inf of no room): it stays at rest"),
         ("FrankaSimHW._check_stopping", "ub = q_n + dq_n * np.abs(dq_n) * self._half_inv_a",
@@ -642,6 +639,11 @@ EQUIVALENT: dict = {
          "test_compiled_sample_without_filter_or_limiter_commits_the_command_itself checks 600 more)"),
     ],
     "franka_sim_hw_kernel": [
+        ("FrankaSimHW.write", "self._apply(tau, g)", "self._apply(tau, None)", "_apply does not use g"),
+        ("FrankaSimHW.write", "cartesian_impedance = False", "cartesian_impedance = None", "only tested for truth"),
+        ("FrankaSimHW.write", "tau_eff = None", 'tau_eff = ""', "in a mode without torque commands the mutant stores "
+         "np.array('') as the last torque command, which only the torque modes read, and every way into one "
+         "resets it first (_resync: a mode change outside a reflex, error recovery)"),
         ("_track_joint", "q[i] >= c[_T_Q_LO, i]", "q[i] > c[_T_Q_LO, i]", _DECLINED),
         ("_track_joint", "q[i] <= c[_T_Q_HI, i]", "q[i] < c[_T_Q_HI, i]", _DECLINED),
         ("_track_joint", "abs(dq[i]) <= c[_T_DQ_MAX, i]", "abs(dq[i]) < c[_T_DQ_MAX, i]", _DECLINED),

@@ -1424,3 +1424,63 @@ def test_all_below_is_strict_or_inclusive_and_false_for_nan():
     for inclusive in (False, True):
         assert not _all_below([0.0, float("nan")], 0.3, inclusive=inclusive)
         assert _all_below([], 0.3, inclusive=inclusive)
+
+
+def _test_chain(hw):
+    """The arm's compiled chain, built from its PyBullet body (what the model has with numba)."""
+    from franka_robot_controller_pi.hardware import rigid_body
+    from franka_robot_controller_pi.hardware.panda_bullet import GRAVITY
+
+    m = hw.model
+    chain = rigid_body.chain_from_bullet(m._p, m._id, m._b.arm, (0.0, 0.0, GRAVITY))
+    chain.set_fingers(m._b.finger_q)
+    return chain
+
+
+def test_combined_control_never_takes_the_compiled_tracking_path(make_hw, monkeypatch):
+    """The compiled cycle tracks with the joint impedance: position + effort (the torque replaces the
+    internal controller) must not take it.  The chain is given here, so that the compiled path is there
+    also where the kernels run as Python (FRANKA_PI_JIT=0); position alone does take it."""
+    hw = make_hw()
+    chain = _test_chain(hw)
+    monkeypatch.setattr(FrankaSimHW, "_chain", property(lambda self: chain))
+    taken = []
+    track = FrankaSimHW._track_compiled
+    monkeypatch.setattr(FrankaSimHW, "_track_compiled", lambda self, *a: taken.append(track(self, *a)) or taken[-1])
+    drv = Driver(hw, POSITION_JOINT_INTERFACE)
+    base = drv.start()
+    for _ in range(3):
+        assert drv.cycle(base) == []
+    assert taken == [True] * 3  # the compiled path is there and taken for motion alone
+    drv.stop()
+    taken.clear()
+    drv = Driver(hw, POSITION_JOINT_INTERFACE, name="combined", extra=(EFFORT_JOINT_INTERFACE,))
+    drv.k = 3
+    base = drv.start()
+    tau = np.r_[np.zeros(6), 0.02]
+    for _ in range(5):
+        hw.read(drv.k * DT, DT)
+        q = hw._q.copy()
+        assert drv.finish_cycle(base, extra_cmds=[tau]) == []
+        np.testing.assert_allclose(hw._tau_cmd_applied, hw.model.gravity(q) + tau, rtol=0, atol=1e-9)
+    assert True not in taken
+
+
+def test_the_torque_rate_is_checked_with_the_robots_own_period(make_hw):
+    """A robot stepped at 2 ms (a sim given to FrankaSimHW): the rate limiter moves the torque by
+    dtau_max * 2 ms a cycle, which the rate check, over the same 2 ms, accepts."""
+    from franka_robot_controller_pi.hardware.panda_bullet import PandaBullet
+
+    sim = PandaBullet(dt=2e-3)
+    hw = FrankaSimHW(SimConfig(), sim=sim)
+    try:
+        assert hw.dt == 2e-3
+        drv = Driver(hw, EFFORT_JOINT_INTERFACE)
+        drv.start()
+        tau = np.zeros(7)
+        tau[1] = 50.0  # far above one cycle's step: limited to just under 1000 Nm/s * 2 ms
+        for _ in range(3):
+            assert _effort_cycle(hw, drv, tau) == []
+        assert hw._tau_cmd_last[1] == pytest.approx(3 * 2e-3 * FCI_LIMITS.dtau_max[1], rel=1e-6)
+    finally:
+        hw.close()
