@@ -206,6 +206,12 @@ _HULL_PICKS_MORE = ("the hull test only picks the joints whose stationary points
                     "inclusive test picks more, whose extra samples are points of the same segment (every joint "
                     "picked by the original is picked too, so each one's maximum is still sampled): the same "
                     "refusals and, but for a tie to the last bit, the same message")
+_CANDIDATE_WINDOW = ("the window only decides which eigenvalues are polished and kept as candidates: a root inside "
+                     "(0, 1) comes from an eigenvalue within 1e-5 of it, inside either window, and a candidate more "
+                     "is one more point of the curve where the limits are checked (the (s - 2) factors' roots, at 2, "
+                     "are outside every variant)")
+_FLAT_START = ("where the slope is 0 no step is taken: without the where the step is +-inf or NaN there, and a "
+               "step is kept only where |p| drops, which neither does")
 _EXACT_TOL_JTC = ("precision only: an error exactly equal to the tolerance, to the last bit, is a violation for one "
                   "and not the other")
 _TINY_ACCELERATION = ("precision only: the branch is taken when |a| is at most machine epsilon (2.2e-16), where "
@@ -733,6 +739,32 @@ EQUIVALENT: dict = {
         ("_check_motion", "(a_hi > amax)", "(a_hi >= amax)", _HULL_PICKS_MORE),
         ("_check_motion", "if np.max(beyond) > 0.0:", "if np.max(beyond) >= 0.0:", _EXACT_LIMIT),
         ("_check_motion", "if np.max(ratio) > 1.0:", "if np.max(ratio) >= 1.0:", _EXACT_LIMIT),
+        ("_stop_worst", "(v_lo < -vcap)", "(v_lo <= -vcap)", _HULL_PICKS_MORE),
+        ("_stop_worst", "(v_lo < -vcap)", "(v_lo < +vcap)", _HULL_PICKS_MORE),
+        ("_stop_worst", "(v_hi > vcap)", "(v_hi >= vcap)", _HULL_PICKS_MORE),
+        ("_stop_worst", "(a_lo < -amax)", "(a_lo <= -amax)", _HULL_PICKS_MORE),
+        ("_stop_worst", "(a_lo < -amax)", "(a_lo < +amax)", _HULL_PICKS_MORE),
+        ("_stop_worst", "(a_hi > amax)", "(a_hi >= amax)", _HULL_PICKS_MORE),
+        ("_polyval_rows", "out = out * s + C[:, k]", "out = out * s - C[:, k]", "subtracting every coefficient gives "
+         "-p(s) exactly (for the derivative's rows too): Newton's step p / p' and the |p| comparisons are the same"),
+        ("_roots_inside", "(np.abs(z.imag) <= 1e-6)", "(np.abs(z.imag) < 1e-6)", "precision only: an eigenvalue "
+         "whose imaginary part is 1e-6 to the last bit"),
+        ("_roots_inside", "(z.real > -0.25) & (z.real < 1.25)", "(z.real >= -0.25)", _CANDIDATE_WINDOW),
+        ("_roots_inside", "(z.real > -0.25) & (z.real < 1.25)", "(z.real > -1.25)", _CANDIDATE_WINDOW),
+        ("_roots_inside", "(z.real > -0.25) & (z.real < 1.25)", "(z.real <= 1.25)", _CANDIDATE_WINDOW),
+        ("_polish", "out=np.zeros_like(f), where=slope != 0.0)", "out=np.zeros_like(f), )", _FLAT_START),
+        ("_polish", "out=np.zeros_like(f), where=slope != 0.0)", "where=slope != 1.0)", _FLAT_START + "; a slope of "
+         "exactly 1.0 to the last bit skips one step there"),
+        ("_polish", "out=np.zeros_like(f), where=slope != 0.0)", "np.divide(f, slope, where=slope != 0.0)",
+         _FLAT_START + " (out=None leaves those entries as whatever the new array held: a step there is kept only "
+         "if it lowers |p|, which moves a candidate that is no root to another point of the curve)"),
+        ("_polish", "better = np.abs(f_new) < np.abs(f)", "better = np.abs(f_new) <= np.abs(f)", "precision only: "
+         "a step that leaves |p| the same to the last bit"),
+        ("_polish", "for _ in range(3):", "for _ in range(4):", "a fourth step starts from a root found to the last "
+         "bits (an eigenvalue is within 1e-5 of its root and Newton squares the error: 1e-10, 1e-20) and is kept "
+         "only where it lowers |p|"),
+        ("stop_trajectory", "if T >= T_j:", "if T > T_j:", "precision only: a duration exactly on the jerk bound, to "
+         "the last bit, is tried or skipped; the bound is only necessary, not sufficient"),
         ("_bernstein_matrix", "if j <= i else 0.0", "if (j <= i) or True else 0.0", "math.comb(i, j) is 0 for "
          "j > i: the formula gives the same 0.0 there"),
         ("_roots_inside", "> 1e-12 * np.max(np.abs(Q), axis=1)", "> 1e-12 / np.max(np.abs(Q), axis=1)",

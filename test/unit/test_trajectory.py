@@ -930,6 +930,29 @@ def test_the_roots_inside_a_segment_are_the_real_ones_strictly_inside():
     np.testing.assert_allclose(tr._roots_inside(both, 1.0), [0.1, 0.3, 0.45, 0.6, 0.9], atol=1e-9)
 
 
+def test_polishing_moves_each_start_onto_its_own_polynomials_root():
+    # rows (s - 0.3)(s - 0.5)(s - 0.9) and (s - 0.2)(s - 0.7)(s + 1), started 1e-3 off: three Newton steps
+    # land within 1e-12 (on its own row's polynomial, not the other's)
+    rows = np.array([np.polynomial.polynomial.polyfromroots(r) for r in ([0.3, 0.5, 0.9], [0.2, 0.7, -1.0])])
+    C = rows[[0, 0, 0, 1, 1]]
+    start = np.array([0.301, 0.499, 0.901, 0.199, 0.701])
+    np.testing.assert_allclose(tr._polish(C, start), [0.3, 0.5, 0.9, 0.2, 0.7], atol=1e-12)
+    # no step where the slope is 0 (the stationary point of (s - 0.5)^2 + 1), and none that raises |p|
+    bowl = np.array([[1.25, -1.0, 1.0]])
+    assert tr._polish(bowl, np.array([0.5]))[0] == 0.5
+    np.testing.assert_array_equal(tr._polish(rows[:1], np.array([0.5])), [0.5])  # a root already: stays
+
+
+def test_roots_of_several_degrees_and_empty_rows_together():
+    # a zero row (a joint that does not move), a quadratic with two roots inside and a quartic
+    quadratic = np.polynomial.polynomial.polyfromroots([0.2, 0.8])
+    quartic = np.polynomial.polynomial.polyfromroots([0.1, 0.35, 0.6, 1.7])
+    P = np.zeros((5, 3))
+    P[:3, 1] = quadratic
+    P[:, 2] = quartic
+    np.testing.assert_allclose(tr._roots_inside([P], 1.0), [0.1, 0.2, 0.35, 0.6, 0.8], atol=1e-12)
+
+
 def test_a_root_next_to_a_negligible_leading_coefficient_is_found_accurately():
     # (s - 0.49)(1 + 1e-11 s): the companion matrix alone put the root at 0.48999 (off by 1e-5)
     P = np.polynomial.polynomial.polymul([-0.49, 1.0], [1.0, 1e-11])[:, None]

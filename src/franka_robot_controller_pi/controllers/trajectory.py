@@ -69,7 +69,8 @@ ERROR_CODE_NAMES = {
 LINEAR, CUBIC, QUINTIC, HOLD = "linear", "cubic", "quintic", "hold"
 #: The control period (s): a bridge must start at least one ahead.
 CHECK_PERIOD = 1e-3
-#: Durations a stop tries, each 10 % longer: from |v|/ddq_max to ~1.1^120 = 9e4 times that.
+#: Durations a stop tries, each 10 % longer: from the first that can keep the jerk (at least
+#: |v|/ddq_max) to ~1.1^120 = 9e4 times that.
 STOP_SEARCH_STEPS = 120
 #: Relative slack of the limit checks (floating point only).
 _REL_EPS = 1e-9
@@ -204,18 +205,24 @@ def _roots_inside(polys, T: float) -> np.ndarray:
     companion[:, :, -1] = -Q[:, :D]
     z = np.linalg.eigvals(companion)
     real = (np.abs(z.imag) <= 1e-6) & (z.real > -0.25) & (z.real < 1.25)  # the (s - 2) factors' roots left out
-    s = z.real[real]
-    c = own[np.nonzero(real)[0]]  # each candidate's own polynomial
-    dc = c[:, 1:] * np.arange(1, width)
-    f = _polyval_rows(c, s)
+    s = _polish(own[np.nonzero(real)[0]], z.real[real])  # each candidate on its own polynomial
+    return np.sort(s[(s > 0.0) & (s < 1.0)]) * T
+
+
+def _polish(C: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Three Newton steps on row r's polynomial ``sum_k C[r, k] s^k`` from s[r], each kept only where
+    it lowers |p| (where p' is 0 no step is taken).  From an eigenvalue within 1e-5 of its root three
+    are plenty: Newton squares the error."""
+    dC = C[:, 1:] * np.arange(1, C.shape[1])
+    f = _polyval_rows(C, s)
     for _ in range(3):
-        slope = _polyval_rows(dc, s)
+        slope = _polyval_rows(dC, s)
         step = np.divide(f, slope, out=np.zeros_like(f), where=slope != 0.0)
         s_new = s - step
-        f_new = _polyval_rows(c, s_new)
+        f_new = _polyval_rows(C, s_new)
         better = np.abs(f_new) < np.abs(f)
         s, f = np.where(better, s_new, s), np.where(better, f_new, f)
-    return np.sort(s[(s > 0.0) & (s < 1.0)]) * T
+    return s
 
 
 def _polyval_rows(C: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -347,15 +354,17 @@ def stop_trajectory(t: float, state: tuple, limits: JointLimits = FCI_LIMITS, mi
     T = max(min_duration, float(np.max(np.abs(v) / amax)), 1e-3)
     # No duration under T_j keeps the jerk at the ends (see _stop_worst: T^2 |j| at the ends is at
     # least 6 |a| T and 6 |v|): those steps of the search are skipped without building them.
+    # T_j <= max(6 ddq_max, sqrt(6 dq_max dddq_max)) / dddq_max = 47 ms: at most 41 steps from 1 ms
+    # (a faster v starts T higher); bounded all the same (a non-finite state is no reason to hang).
     T_j = max(float(np.max(6.0 * np.abs(a) / jmax)), math.sqrt(float(np.max(6.0 * np.abs(v) / jmax))))
-    steps = STOP_SEARCH_STEPS
-    while T < T_j and steps > 1:
+    for _ in range(STOP_SEARCH_STEPS):
+        if T >= T_j:
+            break
         T *= 1.1
-        steps -= 1
     zero = np.zeros_like(p)
     best = None  # (worst ratio to its limit, T, seg, end)
     last, rising = math.inf, 0
-    for _ in range(steps):
+    for _ in range(STOP_SEARCH_STEPS):
         end = p + v * (0.5 * T)
         seg = make_segment(t, (p, v, a), t + T, (end, zero, zero), QUINTIC)
         worst = _stop_worst(seg, vcap, amax, jmax)
