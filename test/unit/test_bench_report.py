@@ -3,8 +3,13 @@
 
 import pytest
 
-from franka_robot_controller_pi.evaluation.bench import (CAMERA_SECTION_TITLE, camera_section, engine_steps,
-                                                       ratio_rows, replace_section)
+from franka_robot_controller_pi.evaluation.bench import (
+    CAMERA_SECTION_TITLE,
+    camera_section,
+    engine_steps,
+    ratio_rows,
+    replace_section,
+)
 
 DOC = "# Benchmarks\n\nintro\n\n## Loop speed\n\nfast\n\n## Wrist camera\n\nold camera\n\n## Controller manager\n\nok\n"
 

@@ -332,15 +332,21 @@ def test_ik_zero_budget_times_out():
     assert not r.success and r.code == K.IKCode.TIMED_OUT and r.iterations == 0
 
 
-def test_ik_budget_is_honoured():
+def test_ik_budget_is_honoured(monkeypatch):
+    # never converges: a million restarts would take minutes; the budget of 20 ms ends it. The clock is
+    # a fake advancing 1 ms per reading (no wall clock): the search reads it once per attempt and
+    # once per iteration, so it ends within the 20 readings of the budget.
+    clock = {"now": 0.0}
+
+    def perf_counter():
+        clock["now"] += 1e-3
+        return clock["now"]
+
+    monkeypatch.setattr(K.time, "perf_counter", perf_counter)
     target = np.eye(4)
-    target[:3, 3] = (0.0, 0.0, 0.25)  # never converges: runs until the budget
-    t = time.perf_counter()
+    target[:3, 3] = (0.0, 0.0, 0.25)
     r = K.solve_ik(target, START_POSE, timeout=0.02, max_restarts=10**6)
-    assert r.code == K.IKCode.TIMED_OUT and r.attempts < 10**6
-    # a wide margin: the budget stops a search that would otherwise take minutes; a loaded machine adds
-    # its delay to the last attempt
-    assert time.perf_counter() - t < 0.02 + 2.0
+    assert r.code == K.IKCode.TIMED_OUT and 1 <= r.attempts <= 20 and r.iterations < 20
 
 
 def _bad(target=None, **kw):

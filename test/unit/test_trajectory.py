@@ -835,12 +835,15 @@ def _peak_inside(quantity, sign, excess):
 def test_a_limit_passed_only_inside_a_segment_is_refused_at_its_peak(quantity, sign):
     seg, when = _peak_inside(quantity, sign, 1e-5 if quantity != "position" else 2.0)
     ends = seg.sample_many(np.array([0.0, seg.duration]))
-    assert np.all(np.abs(ends[1][:, 0]) < FCI_LIMITS.dq_max[0]) and np.all(np.abs(ends[2][:, 0]) < FCI_LIMITS.ddq_max[0])
+    assert np.all(np.abs(ends[1][:, 0]) < FCI_LIMITS.dq_max[0])
+    assert np.all(np.abs(ends[2][:, 0]) < FCI_LIMITS.ddq_max[0])
     with pytest.raises(tr.TrajectoryError) as e:
         check([seg])
     word = {"position": "would reach", "velocity": "rad/s at", "acceleration": "rad/s^2 at"}[quantity]
-    # the acceleration of a quintic from rest to rest peaks twice as high, at when and T - when
-    times = {f"at {when:.3f} s", f"at {seg.duration - when:.3f} s"} if quantity == "acceleration" else {f"at {when:.3f} s"}
+    # the acceleration of a quintic from rest to rest peaks twice, equally high, at when and T - when
+    times = {f"at {when:.3f} s"}
+    if quantity == "acceleration":
+        times.add(f"at {seg.duration - when:.3f} s")
     assert str(e.value).startswith("panda_joint1 ") and word in str(e.value)
     assert any(t in str(e.value) for t in times), (str(e.value), times)
     seg, _ = _peak_inside(quantity, sign, -1e-5 if quantity != "position" else -0.5)
@@ -991,7 +994,8 @@ def test_refusals_name_the_worst_value_of_the_segment_and_when_relative_to_the_g
         tr._check_motion([seg], J, FCI_LIMITS, 10.0, lambda k: tr._where(k, 0, 1))
     # the farthest beyond the limit: the end, 1.5 s after t_b (p passes hi at 1.0 s)
     text = str(e.value)
-    assert text.startswith(f"panda_joint7 would reach {hi + 0.05:.6g} rad at 1.500 s (from the current state to point 0)")
+    assert text.startswith(f"panda_joint7 would reach {hi + 0.05:.6g} rad at 1.500 s "
+                           "(from the current state to point 0)")
     assert text.endswith(f"outside the FCI limits [{FCI_LIMITS.q_min[6]:.4f}, {hi:.4f}] rad")
     amax = FCI_LIMITS.ddq_max[2]
     q0 = np.array(START_POSE)
@@ -1290,7 +1294,8 @@ def test_no_stop_shorter_than_the_jerk_bound_keeps_the_jerk_at_its_ends():
         T = T_j * 0.999
         p = np.asarray(START_POSE)
         seg = tr.make_segment(0.0, (p, v, a), T, (p + v * 0.5 * T, np.zeros(7), np.zeros(7)), tr.QUINTIC)
-        jerk = (np.array([0.0, T])[:, None] ** np.arange(3)[None, :]) @ (seg.ddc[1:] * np.array([1.0, 2.0, 3.0])[:, None])
+        ends = np.array([0.0, T])[:, None] ** np.arange(3)[None, :]
+        jerk = ends @ (seg.ddc[1:] * np.array([1.0, 2.0, 3.0])[:, None])
         assert np.max(np.abs(jerk) / jm) > 1.0
 
 

@@ -365,10 +365,11 @@ class PandaKinematics:
         ``timeout``: wall-clock budget in s (None: unlimited; 0: returns TIMED_OUT at once).
         ``avoid_limits_margin``: stay this far (rad) inside the FCI position limits.
         ``max_iterations``: per attempt (60).  Restarts alternate between the seed moved by a
-        normal step (sigma 0.6 rad per joint) and a uniform draw inside the limits.  ``max_solutions``: when the descent from the seed
-        fails, keep restarting until this many solutions are found (or the budget or the
-        restarts run out) and return the one nearest the seed; a solution reached from the
-        seed itself is returned at once.  Raises ValueError naming a malformed argument.
+        normal step (sigma 0.6 rad per joint) and a uniform draw inside the limits.
+        ``max_solutions``: when the descent from the seed fails, keep restarting until this many
+        solutions are found (or the budget or the restarts run out) and return the one nearest
+        the seed; a solution reached from the seed itself is returned at once.  Raises ValueError
+        naming a malformed argument.
         """
         t0 = time.perf_counter()
         idx = self.frame_index(frame)
