@@ -755,6 +755,9 @@ EQUIVALENT: dict = {
         ("_polish", "out=np.zeros_like(f), where=slope != 0.0)", "out=np.zeros_like(f), )", _FLAT_START),
         ("_polish", "out=np.zeros_like(f), where=slope != 0.0)", "where=slope != 1.0)", _FLAT_START + "; a slope of "
          "exactly 1.0 to the last bit skips one step there"),
+        ("_polish", "out=np.zeros_like(f), where=slope != 0.0)", "out=None, where=slope != 0.0)",
+         _FLAT_START + " (out=None leaves those entries as whatever the new array held: a step there is kept only "
+         "if it lowers |p|, which moves a candidate that is no root to another point of the curve)"),
         ("_polish", "out=np.zeros_like(f), where=slope != 0.0)", "np.divide(f, slope, where=slope != 0.0)",
          _FLAT_START + " (out=None leaves those entries as whatever the new array held: a step there is kept only "
          "if it lowers |p|, which moves a candidate that is no root to another point of the curve)"),
