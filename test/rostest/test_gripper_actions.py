@@ -51,9 +51,11 @@ class GripperActionsTest(unittest.TestCase):
         return c.get_state(), c.get_result()
 
     def width(self):
-        """The width of a /franka_gripper/joint_states message from after this call."""
-        now = rospy.Time.now()
-        msg = self.gjs.wait_for(lambda m: m.header.stamp >= now, timeout=10.0)
+        """The width of a /franka_gripper/joint_states message from after this call: stamped 50 ms
+        of ROS time after it, as this process's clock (its /clock) can lag the node's loop by a few
+        ms of simulated time, and a message stamped at "now" can be from before a result."""
+        after = rospy.Time.now() + rospy.Duration(0.05)
+        msg = self.gjs.wait_for(lambda m: m.header.stamp >= after, timeout=10.0)
         self.assertIsNotNone(msg, "no fresh /franka_gripper/joint_states")
         return msg.position[0] + msg.position[1]
 

@@ -274,3 +274,18 @@ def test_sampler_reads_at_its_rate_and_publishes_in_its_thread():
     assert all(p[1] == "scene_tf" for p in published)
     with pytest.raises(ValueError, match="rate"):
         SceneTfSampler(read, publish, rate=0.0)
+
+
+def test_the_loop_sampler_keeps_its_rate_falls_back_into_step_and_restarts_when_time_goes_back():
+    from franka_robot_controller_pi.robot.scene_tf import LoopSampler
+
+    s = LoopSampler(lambda: None, lambda stamp, data: None, rate=100.0, name="hand")
+    times = [k * 1e-3 for k in range(50)]
+    assert [t for t in times if s.maybe_sample(t)] == pytest.approx([0.0, 0.01, 0.02, 0.03, 0.04])
+    # late cycles: a gap of 35 ms is one sample, then the 10 ms grid from there (no burst)
+    assert s.maybe_sample(0.085) and not s.maybe_sample(0.090) and s.maybe_sample(0.095)
+    # the loop's time set back (a new run, a reset): sampled at once, the schedule from there
+    assert s.maybe_sample(0.001) and not s.maybe_sample(0.005) and s.maybe_sample(0.011)
+    assert s.samples == 9
+    with pytest.raises(ValueError, match="hand rate"):
+        LoopSampler(lambda: None, lambda stamp, data: None, rate=-1.0, name="hand")

@@ -4,8 +4,10 @@ Names as franka_gripper_node has them (namespace ``/franka_gripper``):
 
 * actions ``homing`` (franka_gripper/Homing), ``move`` (Move), ``grasp`` (Grasp), ``stop`` (Stop),
   ``gripper_action`` (control_msgs/GripperCommand, as MoveIt uses it);
-* ``joint_states`` (sensor_msgs/JointState) at ``publish_rate``: position = width / 2 for each
-  finger joint, velocity and effort 0, as franka_gripper_node publishes them.
+* ``joint_states`` (sensor_msgs/JointState) at ``publish_rate`` of the loop's time (simulated or
+  wall): position = width / 2 for each finger joint, velocity and effort 0, as franka_gripper_node
+  publishes them.  The loop samples the hand (:meth:`FrankaGripperServers.maybe_sample` after each
+  cycle) and a thread publishes, so the rate holds however fast simulated time runs.
 
 Parameters (``/franka_gripper/...``, config/franka_gripper_node.yaml): ``publish_rate`` (30 Hz),
 ``default_speed`` (0.1 m/s), ``default_grasp_epsilon/inner`` and ``outer`` (0.005 m),
@@ -37,7 +39,8 @@ from typing import Optional
 from ..hardware import gripper as hand_mod
 from ..hardware.gripper import GripperCommand, GripperError
 from ..panda.limits import FINGER_JOINT_NAMES
-from ..ros_timer import JumpProofTimer, survive_time_jumps
+from ..ros_timer import survive_time_jumps
+from .scene_tf import LoopSampler
 
 log = logging.getLogger("franka_robot_controller_pi.franka_gripper")
 
@@ -140,7 +143,8 @@ class FrankaGripperServers:
         self.params = params
         self._ns = ns.rstrip("/")
         self._stopped = threading.Event()
-        self._js_pub = rospy.Publisher(f"{self._ns}/joint_states", JointState, queue_size=1)
+        # queue_size 10: the sampler's thread may publish a few at once after waiting for the GIL
+        self._js_pub = rospy.Publisher(f"{self._ns}/joint_states", JointState, queue_size=10)
         self._js_cls = JointState
         self._servers = {}
         for name, action, cb in (("homing", HomingAction, self._homing), ("move", MoveAction, self._move),
@@ -152,13 +156,17 @@ class FrankaGripperServers:
             server.start()
             survive_time_jumps(server.action_server, name=f"franka_gripper_{name}_status")
         self._names = list(self.params.joint_names)
-        self._timer = JumpProofTimer(1.0 / self.params.publish_rate, self._publish_joint_states,
-                                     name="franka_gripper_joint_states")
+        self._sampler = LoopSampler(self.hand.state, self._publish_joint_states, self.params.publish_rate,
+                                    name="franka_gripper_joint_states")
+        self._sampler.start()
 
     # -- joint states ---------------------------------------------------------------------------
-    def _publish_joint_states(self, _event=None) -> None:
+    def maybe_sample(self, time: float) -> bool:
+        """Called by the loop after each cycle: the hand's state at ``publish_rate``."""
+        return self._sampler.maybe_sample(time)
+
+    def _publish_joint_states(self, _stamp, st) -> None:
         """franka_gripper/joint_states, stamped with the loop cycle the hand's state is from."""
-        st = self.hand.state()
         msg = self._js_cls()
         msg.header.stamp = self._rospy.Time.from_sec(st.time)
         msg.name = self._names
@@ -255,6 +263,6 @@ class FrankaGripperServers:
 
     def shutdown(self) -> None:
         self._stopped.set()
-        self._timer.shutdown()
+        self._sampler.stop()
         if self.params.stop_at_shutdown:
             self.hand.submit(hand_mod.stop_command())

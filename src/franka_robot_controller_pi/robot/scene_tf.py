@@ -1,6 +1,6 @@
 """The scene's objects on TF: frame ``<name>``, parent ``panda_link0``, from the franka_control node.
 
-:class:`SceneTfSampler` is called by the loop after each cycle; at ``rate`` (the state publish
+:class:`LoopSampler` is called by the loop after each cycle; at ``rate`` (the state publish
 rate, default 30 Hz of the simulated time) it reads the moving objects' poses (one PyBullet call
 per object) and hands them to a worker thread that builds and publishes the TF messages, so the
 1 kHz loop only pays for the reads, 30 times a second.  Static objects (mass 0, e.g. the table)
@@ -21,13 +21,17 @@ PARENT_FRAME = "panda_link0"
 MARKER_TOPIC = "/franka_sim/scene_markers"
 
 
-class SceneTfSampler:
-    """Read poses at ``rate`` Hz of the loop's time; publish them from a thread of its own."""
+class LoopSampler:
+    """Read at ``rate`` Hz of the loop's time (``maybe_sample`` after each cycle); publish what was
+    read from a thread of its own, stamped with the cycle's time.  The rate holds in simulated time
+    however fast the loop runs, which a ROS timer thread of the node does not (it waits for the GIL
+    and for /clock).  Used for the scene's TF and the hand's joint states."""
 
-    def __init__(self, read_poses: Callable[[], dict], publish: Callable[[float, dict], None], rate: float,
-                 capacity: int = 64):
+    def __init__(self, read_poses: Callable[[], object], publish: Callable[[float, object], None], rate: float,
+                 capacity: int = 64, name: str = "scene_tf"):
         if not (rate > 0.0):
-            raise ValueError(f"scene TF rate must be > 0 Hz, got {rate!r}")
+            raise ValueError(f"{name} rate must be > 0 Hz, got {rate!r}")
+        self._name = name
         self._read = read_poses
         self._publish = publish
         self._period = 1.0 / rate
@@ -41,7 +45,7 @@ class SceneTfSampler:
         self.failures = 0
 
     def start(self) -> None:
-        self._thread = threading.Thread(target=self._run, name="scene_tf", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
         self._thread.start()
 
     def stop(self) -> None:
@@ -50,10 +54,11 @@ class SceneTfSampler:
 
     def maybe_sample(self, time: float) -> bool:
         """Called by the loop after a cycle; True when it sampled."""
-        if self._next is not None and time < self._next:
+        if self._next is not None and self._next - 2.0 * self._period <= time < self._next:
             return False
-        if self._next is None or time >= self._next + self._period:
-            self._next = time + self._period  # first sample, or fell behind: no burst, keep the rate
+        # first sample, fell behind, or the time went back (a reset): start the schedule again
+        if self._next is None or not (self._next - 2.0 * self._period <= time < self._next + self._period):
+            self._next = time + self._period  # no burst: keep the rate
         else:
             self._next += self._period
         self._queue.append((time, self._read()))
@@ -75,6 +80,10 @@ class SceneTfSampler:
                     self.published += 1
                 except Exception:  # noqa: BLE001 - a shutting-down publisher must not kill the thread
                     self.failures += 1
+
+
+#: The scene's TF sampler (the first user of the class).
+SceneTfSampler = LoopSampler
 
 
 def transform_msg(stamp, name: str, pose):

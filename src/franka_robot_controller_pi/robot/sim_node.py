@@ -578,6 +578,8 @@ def main(argv=None) -> int:
             loop.cycle(t, period, missed)
             if scene_tf is not None:
                 scene_tf.maybe_sample(t)
+            if gripper is not None:
+                gripper.maybe_sample(t)
             if offer is not None:
                 # /clock at most clock_rate times per wall second: every subscriber (each node on
                 # sim time) wakes up for each message, and at 1 kHz that costs more CPU than the
