@@ -155,6 +155,24 @@ def _bernstein_matrix(k: int) -> np.ndarray:
 _BERNSTEIN = {k: _bernstein_matrix(k) for k in (4, 5, 6)}
 
 
+def _stationary_taus(seg: Segment, bounds: tuple) -> np.ndarray:
+    """The segment's ends and the offsets inside it where each quantity may reach past its bounds.
+
+    ``bounds``: ``(lo, hi)`` pairs for the position, velocity and acceleration in that order (as
+    many as are checked; None skips one).  A quantity is stationary where its derivative has a
+    root; only the joints whose Bernstein hull reaches past the bounds are solved for (for the
+    others the hull proves them inside), so the quantities sampled at these offsets reach their
+    maximum past the bounds wherever they have one."""
+    T = seg.duration
+    derivatives = (seg.dc, seg.ddc, seg.ddc[1:] * _K1[:3, None])
+    polys = []
+    for P, dP, b in zip((seg.c, seg.dc, seg.ddc), derivatives, bounds):
+        if b is not None:
+            h_lo, h_hi = _hull(P, T)
+            polys.append(dP[:, (h_lo < b[0]) | (h_hi > b[1])])
+    return np.concatenate(([0.0, T], _roots_inside(polys, T)))
+
+
 def _hull(P: np.ndarray, T: float) -> tuple:
     """(lower, upper), per column, bounds of the polynomial ``sum_k P[k] tau^k`` over [0, T] (P
     has 4 to 6 rows): its Bernstein coefficients on the interval, whose hull holds the curve
@@ -393,14 +411,9 @@ def _stop_worst(seg: Segment, vcap: np.ndarray, amax: np.ndarray, jmax: np.ndarr
     only for x = v0 / A in (-3, 2), where its value over A, 1.2 x^2 + 1.2 x + 1.8, is below
     max(|6 x + 9|, |6 x - 3|), the ends': the ends bound the jerk.  A jerk bound everywhere bounds
     every third difference of positions sampled at any period (what the robot checks)."""
-    T = seg.duration
-    jerk = seg.ddc[1:] * _K1[:3, None]
-    v_lo, v_hi = _hull(seg.dc, T)  # only the joints that may pass a limit need their stationary points:
-    a_lo, a_hi = _hull(seg.ddc, T)  # the worst is then exact wherever it is above 1
-    polys = [seg.ddc[:, (v_lo < -vcap) | (v_hi > vcap)], jerk[:, (a_lo < -amax) | (a_hi > amax)]]
-    taus = np.concatenate(([0.0, T], _roots_inside(polys, T)))
+    taus = _stationary_taus(seg, (None, (-vcap, vcap), (-amax, amax)))  # exact wherever above 1
     _, vs, acc = seg.sample_many(taus)
-    js = (taus[:, None] ** np.arange(3)[None, :]) @ jerk
+    js = (taus[:, None] ** np.arange(3)[None, :]) @ (seg.ddc[1:] * _K1[:3, None])
     return max(float(np.max(np.abs(acc) / amax)), float(np.max(np.abs(vs) / vcap)), float(np.max(np.abs(js) / jmax)))
 
 
@@ -666,16 +679,11 @@ def _check_motion(segments, joints, limits: JointLimits, t_b: float, where) -> N
     for k, seg in enumerate(segments):
         if seg.kind == HOLD:
             continue
-        T = seg.duration
         label = where(k)
-        jerk = seg.ddc[1:] * _K1[:3, None]
-        p_lo, p_hi = _hull(seg.c, T)
-        v_lo, v_hi = _hull(seg.dc, T)
-        polys = [seg.dc[:, (p_lo < lo - span) | (p_hi > hi + span)], seg.ddc[:, (v_lo < -vmax) | (v_hi > vmax)]]
+        bounds = [(lo - span, hi + span), (-vmax, vmax)]
         if seg.kind != LINEAR:
-            a_lo, a_hi = _hull(seg.ddc, T)
-            polys.append(jerk[:, (a_lo < -amax) | (a_hi > amax)])
-        taus = np.concatenate(([0.0, T], _roots_inside(polys, T)))
+            bounds.append((-amax, amax))
+        taus = _stationary_taus(seg, tuple(bounds))
         p, v, a = seg.sample_many(taus)
         beyond = np.maximum(lo - span - p, p - hi - span)
         if np.max(beyond) > 0.0:

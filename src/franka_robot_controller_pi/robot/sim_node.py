@@ -569,6 +569,8 @@ def main(argv=None) -> int:
     # reach.  A full collection over it takes 30-50 ms, and a flood of messages (whose
     # deserialisation allocates) triggers one every few seconds: in real time that is 30-50 lost
     # command packets, a communication_constraints_violation.
+    # What the loop samples after each cycle at a rate of its own time (published by their threads).
+    samplers = tuple(s.maybe_sample for s in (scene_tf, gripper) if s is not None)
     gc.collect()
     gc.freeze()
     try:
@@ -576,10 +578,8 @@ def main(argv=None) -> int:
             t, period = clock.next()
             missed = missed_cycles(cfg, period)
             loop.cycle(t, period, missed)
-            if scene_tf is not None:
-                scene_tf.maybe_sample(t)
-            if gripper is not None:
-                gripper.maybe_sample(t)
+            for sample in samplers:
+                sample(t)
             if offer is not None:
                 # /clock at most clock_rate times per wall second: every subscriber (each node on
                 # sim time) wakes up for each message, and at 1 kHz that costs more CPU than the
