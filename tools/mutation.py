@@ -729,6 +729,8 @@ EQUIVALENT: dict = {
         ("_check_waypoints", "(a > np.asarray(limits.ddq_max)", "(a >= np.asarray(limits.ddq_max)", _EXACT_LIMIT),
         ("_stationary_taus", "(h_lo < b[0])", "(h_lo <= b[0])", _HULL_PICKS_MORE),
         ("_stationary_taus", "(h_hi > b[1])", "(h_hi >= b[1])", _HULL_PICKS_MORE),
+        ("_stationary_taus", "(h_lo < b[0])", "(h_lo < b[1])", _HULL_PICKS_MORE + " (lo < hi: every joint below lo "
+         "is below hi)"),
         ("_check_motion", "[(lo - span, hi + span), (-vmax, vmax)]", "(lo + span, hi + span)", _HULL_PICKS_MORE),
         ("_check_motion", "[(lo - span, hi + span), (-vmax, vmax)]", "(lo - span, hi - span)", _HULL_PICKS_MORE),
         ("_check_motion", "[(lo - span, hi + span), (-vmax, vmax)]", "(+vmax, vmax)", _HULL_PICKS_MORE),

@@ -1239,9 +1239,11 @@ def test_a_stop_keeps_its_limits_everywhere_not_only_at_samples():
     # |a|, |v| (to max(dq_max, |v0|)) and instantaneous jerk keep their limits
     rng = np.random.default_rng(0)
     vm, am, jm = (np.asarray(x) for x in (FCI_LIMITS.dq_max, FCI_LIMITS.ddq_max, FCI_LIMITS.dddq_max))
-    for _ in range(300):
-        v = rng.uniform(-1, 1, 7) * vm * rng.uniform(0, 1)
-        a = rng.uniform(-1, 1, 7) * am * rng.uniform(0, 1)
+    random = [(rng.uniform(-1, 1, 7) * vm * rng.uniform(0, 1), rng.uniform(-1, 1, 7) * am * rng.uniform(0, 1))
+              for _ in range(300)]
+    # slow and already braking: the jerk at the stop's end decides (T^2 |j(T)| = |6 v - 3 a T|)
+    braking = [(np.full(7, v), -am * x) for v, x in ((0.01, 0.2), (0.03, 0.2), (0.03, 0.5))]
+    for v, a in braking + random:
         seg = tr.stop_trajectory(0.0, (START_POSE, v, a)).segments[0]
         taus = np.linspace(0.0, seg.duration, 4001)
         _, vs, acc = seg.sample_many(taus)
