@@ -71,81 +71,206 @@ def _rospy_clock(rostime=None):
 
 
 class JumpProofTimer:
-    """Calls ``callback(event)`` every ``period`` seconds of ROS time, from a daemon thread.
+    """Calls ``callback(event)`` every ``period`` seconds of ROS time.
 
-    ``clock`` is ``(now, wait, is_shutdown)`` (tests give a fake one); by default rospy's."""
+    ``clock`` is ``(now, wait, is_shutdown)`` (tests give a fake one): the timer then runs in a
+    daemon thread of its own.  Without it (rospy's clock), every such timer of the process is
+    fired by one shared thread (:class:`SharedTimers`; ``shared`` gives another one): in
+    simulated time a timer wakes at each /clock message, and franka_control's seven status
+    timers, each in its own thread, cost seven thread switches per message for one firing among
+    them every few.  A callback must therefore
+    return promptly (a status publish does); a slow one delays the others, never drops them."""
 
-    def __init__(self, period: float, callback: Callable, name: str = "ros_timer", clock=None, start: bool = True):
+    def __init__(self, period: float, callback: Callable, name: str = "ros_timer", clock=None, start: bool = True,
+                 shared: Optional[SharedTimers] = None):
         period = float(period)
         if not (math.isfinite(period) and period > 0.0):
             raise ValueError(f"timer period must be a finite number of seconds > 0, got {period!r}")
         if not callable(callback):
             raise TypeError(f"timer callback must be callable, got {callback!r}")
         self.period = period
+        self.name = name
         self._callback = callback
-        self._now, self._wait, self._is_shutdown = clock if clock is not None else _rospy_clock()
+        if shared is None and clock is None:
+            shared = SharedTimers.rospy()
+        self._shared = shared
+        self._now, self._wait, self._is_shutdown = shared.clock if shared is not None else clock
         self._stop = threading.Event()
+        self._ended = threading.Event()
+        self._started = False
         self.fired = 0
         self.jumps = 0
         self.errors = 0
         self._last_error_log = -math.inf
         self._errors_logged = 0
-        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        # the state of the period (set when the timer starts)
+        self._since = self._due = 0.0  # ROS time the current period began (start, firing, jump); next due
+        self._last_fired: Optional[float] = None  # ROS time of the last firing
+        self._last_expected: Optional[float] = None
+        self._last_duration: Optional[float] = None
+        self._thread = None if shared is not None else threading.Thread(target=self._run, name=name, daemon=True)
         if start:
-            self._thread.start()
+            self.start()
 
     def start(self) -> None:
-        self._thread.start()
+        if self._started:
+            raise RuntimeError(f"timer {self.name!r} already started")
+        self._started = True
+        self._since = self._now()
+        self._due = self._since + self.period
+        if self._shared is not None:
+            self._shared.add(self)
+        else:
+            self._thread.start()
 
     def shutdown(self) -> None:
         """Stop firing (rospy.Timer's name for it); returns at once."""
         self._stop.set()
 
     def join(self, timeout: Optional[float] = None) -> None:
-        self._thread.join(timeout)
+        """Wait until the timer has stopped (after :meth:`shutdown` or rospy's)."""
+        if self._thread is not None:
+            self._thread.join(timeout)
+        elif self._started:
+            self._ended.wait(timeout)
 
     def is_alive(self) -> bool:
-        return self._thread.is_alive()
+        if self._thread is not None:
+            return self._thread.is_alive()
+        return self._started and not self._ended.is_set()
 
     def _stopped(self) -> bool:
         return self._stop.is_set() or self._is_shutdown()
 
     def _run(self) -> None:
-        since = self._now()  # ROS time seen when the current period began (start, firing, jump)
-        due = since + self.period
-        last_fired: Optional[float] = None  # ROS time of the last firing
-        last_expected = last_duration = None
         while not self._stopped():
-            now = self._now()
-            if now < since:
-                # time moved backwards: start the period again from the new time
-                self.jumps += 1
-                since, due = now, now + self.period
-                last_fired = last_expected = last_duration = None
-                continue
-            if now < due - DUE_SLACK_S:
-                self._wait(min(MAX_WAIT_S, due - now))
-                continue
-            if self._stopped():
+            left = self._poll(self._now())
+            if left is None:
                 break
-            event = TimerEvent(last_expected, last_fired, due, now, last_duration)
-            started = _time.monotonic()
-            try:
-                self._callback(event)
-            except Exception as exc:  # noqa: BLE001 - a timer that dies silently is the fault fixed here
-                self.errors += 1
-                if started - self._last_error_log >= ERROR_LOG_PERIOD_S:
-                    more = self.errors - self._errors_logged - 1
-                    self._last_error_log, self._errors_logged = started, self.errors
-                    log.error("%s: callback failed (%s: %s)%s; the timer goes on", self._thread.name,
-                              type(exc).__name__, exc, f" ({more} more since the last report)" if more else "",
-                              exc_info=self.errors == 1)
-            self.fired += 1
-            last_duration = _time.monotonic() - started
-            last_expected, last_fired, since = due, now, now
-            due += self.period
-            if due <= now:  # late by more than a period (a jump forwards, a slow callback): no catching up
-                due = now + self.period
+            if left > 0.0:
+                self._wait(min(MAX_WAIT_S, left))
+        self._ended.set()
+
+    def _poll(self, now: float) -> Optional[float]:
+        """At ROS time ``now``: restart the period after a jump back, or fire if due; the ROS time
+        left to the next firing, 0 to look at the clock again at once (after a jump or a firing),
+        None once stopped."""
+        if now < self._since:
+            # time moved backwards: start the period again from the new time
+            self.jumps += 1
+            self._since, self._due = now, now + self.period
+            self._last_fired = self._last_expected = self._last_duration = None
+            return 0.0
+        if now < self._due - DUE_SLACK_S:
+            return self._due - now
+        if self._stopped():
+            return None
+        event = TimerEvent(self._last_expected, self._last_fired, self._due, now, self._last_duration)
+        started = _time.monotonic()
+        try:
+            self._callback(event)
+        except Exception as exc:  # noqa: BLE001 - a timer that dies silently is the fault fixed here
+            self.errors += 1
+            if started - self._last_error_log >= ERROR_LOG_PERIOD_S:
+                more = self.errors - self._errors_logged - 1
+                self._last_error_log, self._errors_logged = started, self.errors
+                log.error("%s: callback failed (%s: %s)%s; the timer goes on", self.name,
+                          type(exc).__name__, exc, f" ({more} more since the last report)" if more else "",
+                          exc_info=self.errors == 1)
+        self.fired += 1
+        self._last_duration = _time.monotonic() - started
+        self._last_expected, self._last_fired, self._since = self._due, now, now
+        self._due += self.period
+        if self._due <= now:  # late by more than a period (a jump forwards, a slow callback): no catching up
+            self._due = now + self.period
+        return 0.0  # the callback took time (or moved it): look at the clock again
+
+
+class SharedTimers:
+    """One thread that fires many :class:`JumpProofTimer`, in turn.
+
+    Each look at the clock polls every live timer (:meth:`JumpProofTimer._poll`), then waits as
+    one timer would: ``wait`` (for the next /clock message in simulated time), or on the wall
+    clock (``is_wallclock()``) until the earliest due time, at most MAX_WAIT_S, cut short when a
+    timer is added (``wake`` is called then: rospy's wakes the waiters of its time condition).
+    The thread ends when no live timer is left (each timer ends when shut down or when
+    ``is_shutdown()``), and starts again with the next timer."""
+
+    _rospy: Optional[SharedTimers] = None
+    _rospy_lock = threading.Lock()
+
+    @classmethod
+    def rospy(cls) -> SharedTimers:
+        """The process's scheduler on rospy's clock."""
+        with cls._rospy_lock:
+            if cls._rospy is None:
+                from rospy import rostime
+
+                def wake() -> None:
+                    if not rostime.is_wallclock():
+                        cond = rostime.get_rostime_cond()
+                        with cond:
+                            cond.notify_all()
+
+                cls._rospy = cls(_rospy_clock(rostime), rostime.is_wallclock, wake)
+            return cls._rospy
+
+    def __init__(self, clock, is_wallclock: Callable, wake: Callable = lambda: None, name: str = "ros_timers"):
+        self.clock = clock
+        self._now, self._wait, self._is_shutdown = clock
+        self._is_wallclock = is_wallclock
+        self._wake = wake
+        self.name = name
+        self._timers: list = []
+        self._lock = threading.Lock()
+        self._added = threading.Event()
+        self._thread: Optional[threading.Thread] = None
+        self.threads_started = 0
+
+    def add(self, timer: JumpProofTimer) -> None:
+        with self._lock:
+            self._timers.append(timer)
+            self._added.set()
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name=self.name, daemon=True)
+                self.threads_started += 1
+                self._thread.start()
+        self._wake()
+
+    def timers(self) -> list:
+        """The live timers."""
+        with self._lock:
+            return list(self._timers)
+
+    def is_running(self) -> bool:
+        with self._lock:
+            return self._thread is not None
+
+    def _run(self) -> None:
+        while True:
+            with self._lock:
+                self._added.clear()
+                live = []
+                for t in self._timers:
+                    if t._stopped():
+                        t._ended.set()
+                    else:
+                        live.append(t)
+                self._timers = live
+                if not live:
+                    self._thread = None  # the next add starts a new thread
+                    return
+            now = self._now()
+            left = MAX_WAIT_S
+            for t in live:
+                more = t._poll(now)
+                left = min(left, 0.0 if more is None else more)  # None: stopped, dropped next round
+            if left <= 0.0 or self._added.is_set():
+                continue
+            if self._is_wallclock():
+                self._added.wait(left)
+            else:
+                self._wait(left)
 
 
 def survive_time_jumps(action_server, name: str = "action_status") -> None:

@@ -323,3 +323,162 @@ def test_the_rospy_fault_this_module_works_around(monkeypatch):
     # 30.5 s: overdue by 0.3 s, so it sleeps -0.3 s from the time it reads next: 0.001 s
     with pytest.raises(TypeError, match="time values must be positive"):
         rate.sleep()
+
+
+# -- the shared thread (every timer on rospy's clock) --------------------------------------------
+
+
+def shared_on(clock, wallclock=False):
+    return ros_timer.SharedTimers(clock.clock(), lambda: wallclock)
+
+
+def test_timers_of_one_scheduler_fire_on_their_periods_from_one_thread():
+    clock = FakeClock(100.0)
+    shared = shared_on(clock)
+    fired = {"a": [], "b": [], "c": []}
+    threads = set()
+    timers = {}
+
+    def cb(name):
+        def fire(event):
+            threads.add(threading.current_thread().name)
+            fired[name].append((round(clock.t, 9), round(event.current_expected, 9)))
+            if len(fired["a"]) >= 10:  # the fake clock only moves while the scheduler waits
+                for t in timers.values():
+                    t.shutdown()
+        return fire
+
+    for name, period in (("a", 0.2), ("b", 0.5), ("c", 0.3)):
+        timers[name] = JumpProofTimer(period, cb(name), name=name, shared=shared, start=False)
+    for t in timers.values():
+        t.start()
+    for t in timers.values():
+        t.join(30.0)
+    assert not any(t.is_alive() for t in timers.values())
+    assert threads == {"ros_timers"}, "the timers did not share one thread"
+    assert shared.threads_started == 1 and not shared.is_running()
+    assert [e for e, _ in fired["a"]] == pytest.approx([100.0 + 0.2 * k for k in range(1, 11)], abs=1e-9)
+    # at 102.0 "a" fires first (added first) and shuts every timer down: "b" does not fire then
+    assert [e for e, _ in fired["b"]] == pytest.approx([100.5, 101.0, 101.5], abs=1e-9)
+    assert [e for e, _ in fired["c"]] == pytest.approx([100.0 + 0.3 * k for k in range(1, 7)], abs=1e-9)
+    assert all(real == expected for name in fired for real, expected in fired[name])
+    # one wait covers all timers: never longer than the earliest due time nor MAX_WAIT_S
+    assert max(clock.waits) <= ros_timer.MAX_WAIT_S + 1e-12
+    assert len(clock.waits) <= 2 * 20, "the scheduler woke more often than its timers needed"
+
+
+def test_a_jump_back_restarts_every_shared_timer_and_a_failing_one_stops_none():
+    clock = FakeClock(30.0)
+    shared = shared_on(clock)
+    got = {"ok": [], "bad": []}
+    timers = {}
+
+    def ok(event):
+        got["ok"].append(round(clock.t, 9))
+        if len(got["ok"]) == 2:
+            clock.t = 0.001
+        if len(got["ok"]) == 5:
+            timers["ok"].shutdown()
+            timers["bad"].shutdown()
+
+    def bad(event):
+        got["bad"].append(round(clock.t, 9))
+        raise RuntimeError("status publisher closed")
+
+    timers["ok"] = JumpProofTimer(0.2, ok, name="ok", shared=shared, start=False)
+    timers["bad"] = JumpProofTimer(0.25, bad, name="bad", shared=shared, start=False)
+    for t in timers.values():
+        t.start()
+    for t in timers.values():
+        t.join(30.0)
+    assert got["ok"] == pytest.approx([30.2, 30.4, 0.201, 0.401, 0.601], abs=1e-9)
+    assert timers["ok"].jumps == 1 and timers["bad"].jumps == 1
+    assert timers["bad"].errors == len(got["bad"]) >= 3
+    # the failing timer kept its own period through the jump: 30.25, then 0.251, 0.501...
+    assert got["bad"][0] == pytest.approx(30.25, abs=1e-9) and got["bad"][1] == pytest.approx(0.251, abs=1e-9)
+
+
+def test_one_shut_down_timer_leaves_the_others_and_the_thread_ends_with_the_last():
+    clock = FakeClock(0.0)
+    shared = shared_on(clock)
+    counts = {"short": 0, "long": 0}
+    timers = {}
+
+    def short(event):
+        counts["short"] += 1
+        if counts["short"] == 3:
+            timers["short"].shutdown()
+
+    def long(event):
+        counts["long"] += 1
+        if counts["long"] == 4:
+            timers["long"].shutdown()
+
+    timers["short"] = JumpProofTimer(0.1, short, shared=shared, start=False)
+    timers["long"] = JumpProofTimer(0.5, long, shared=shared, start=False)
+    timers["short"].start()
+    timers["long"].start()
+    timers["short"].join(30.0)
+    assert not timers["short"].is_alive() and counts["short"] == 3
+    timers["long"].join(30.0)
+    assert counts == {"short": 3, "long": 4} and clock.t == pytest.approx(2.0, abs=1e-9)
+    assert not shared.is_running() and shared.timers() == []
+    # a timer added afterwards gets a new thread
+    again = JumpProofTimer(0.1, lambda e: again.shutdown(), shared=shared)
+    again.join(30.0)
+    assert again.fired == 1 and shared.threads_started == 2
+
+
+def test_rospy_shutting_down_ends_every_shared_timer():
+    clock = FakeClock(0.0)
+    shared = shared_on(clock)
+    fired = []
+    timers = []
+
+    def cb(event):
+        fired.append(clock.t)
+        if len(fired) == 3:
+            clock.shutdown = True
+
+    timers = [JumpProofTimer(0.1, cb, shared=shared, start=False), JumpProofTimer(1.0, lambda e: None, shared=shared,
+                                                                                   start=False)]
+    for t in timers:
+        t.start()
+    for t in timers:
+        t.join(30.0)
+    assert not any(t.is_alive() for t in timers) and len(fired) == 3 and timers[1].fired == 0
+
+
+def test_on_the_wall_clock_a_timer_added_is_not_kept_waiting_by_a_long_one(monkeypatch):
+    # the scheduler sleeps until the earliest due time; a timer added during that sleep (due much
+    # sooner) cuts it short instead of waiting for the long timer's firing
+    import time
+
+    monkeypatch.setattr(ros_timer, "MAX_WAIT_S", 1000.0)
+    stop = threading.Event()
+    shared = ros_timer.SharedTimers((time.monotonic, time.sleep, stop.is_set), lambda: True)
+    slow = JumpProofTimer(600.0, lambda e: None, shared=shared)
+    fast_fired = threading.Event()
+    fast = JumpProofTimer(0.01, lambda e: fast_fired.set(), shared=shared)
+    try:
+        assert fast_fired.wait(60.0), "the new timer waited for the long one's firing"
+    finally:
+        slow.shutdown()
+        fast.shutdown()
+        stop.set()
+
+
+def test_timers_without_a_clock_share_the_rospy_scheduler():
+    a = JumpProofTimer(0.2, lambda e: None, start=False)
+    b = JumpProofTimer(0.5, lambda e: None, start=False)
+    assert a._shared is b._shared is ros_timer.SharedTimers.rospy()
+    assert a._thread is None and b._thread is None
+
+
+def test_a_timer_is_started_once():
+    timer = JumpProofTimer(0.1, lambda e: None, clock=FakeClock().clock(), start=False)
+    timer.shutdown()
+    timer.start()
+    timer.join(30.0)
+    with pytest.raises(RuntimeError, match="already started"):
+        timer.start()
