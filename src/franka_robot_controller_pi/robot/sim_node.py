@@ -452,6 +452,7 @@ def main(argv=None) -> int:
     from .gripper_server import NAMESPACE as GRIPPER_NS
     from .gripper_server import FrankaGripperServers, GripperParams
     from .ros_logging import bridge_to_rosout
+    from .rospy_patches import publish_without_yield
     from .scene_tf import RosSceneTf
     from .single_instance import MasterWatch
 
@@ -473,6 +474,8 @@ def main(argv=None) -> int:
         return 3
     rospy.init_node("franka_control", argv=argv, disable_signals=False)
     bridge_to_rosout()
+    # before any publisher: each publish would hand the interpreter to the loop once per subscriber
+    publish_without_yield()
     rospy.loginfo("franka_control: this is a SIMULATED Panda (franka_robot_controller_pi on PyBullet), no real robot")
     try:
         cfg = NodeConfig.from_params(lambda n, d: rospy.get_param("~" + n, d))

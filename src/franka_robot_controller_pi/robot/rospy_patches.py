@@ -1,0 +1,88 @@
+"""One change to rospy's publishing, for the franka_control process.
+
+rospy (1.15) hands each message of a publisher with a queue to each subscriber's connection
+through ``QueuedConnection.write_data``, which appends it to the connection's queue, wakes the
+connection's writer thread and then calls ``time.sleep(0)`` "to yield the rest of the thread
+quantum".  In franka_control the 1 kHz loop always wants the interpreter, so every such yield
+hands it to the loop and the publishing thread waits a switch interval to get it back: one
+/clock message to six subscribers was ~23 thread switches and ~0.5 ms of CPU (measured with
+``tools/node_threads.py``).  The writer thread is woken by the notify whether or not the
+publisher yields, so :func:`publish_without_yield` replaces ``write_data`` by the same code
+without the sleep.  It patches only the rospy it was written against: if ``write_data`` is not
+the code expected, it leaves rospy alone and says so.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import logging
+
+log = logging.getLogger("rosout")
+
+def _write_data(self, data):
+    """rospy's ``QueuedConnection.write_data`` (1.15) without its ``time.sleep(0)``."""
+    with self._lock:
+        # an error of the writer thread is raised here, as rospy does
+        if self._error:
+            error = self._error
+            self._error = None
+            raise error
+        if self._queue_size > 0 and len(self._queue) == self._queue_size:
+            del self._queue[0]
+        self._queue.append(data)
+        self._cond_data_available.notify()
+    return True
+
+
+_write_data._franka_pi_patch = True
+
+
+def _source_as_expected(fn) -> bool:
+    """True when ``fn`` is rospy 1.15's write_data: the same statements as :func:`_write_data`
+    plus the ``time.sleep(0)`` (comments and blank lines aside)."""
+    try:
+        src = inspect.getsource(fn)
+    except (OSError, TypeError):
+        return False
+    lines = [ln.strip() for ln in src.splitlines()]
+    code = [ln for ln in lines if ln and not ln.startswith("#")]
+    expected = [
+        "def write_data(self, data):",
+        "with self._lock:",
+        "if self._error:",
+        "error = self._error",
+        "self._error = None",
+        "raise error",
+        "if self._queue_size > 0 and len(self._queue) == self._queue_size:",
+        "del self._queue[0]",
+        "self._queue.append(data)",
+        "self._cond_data_available.notify()",
+        "time.sleep(0)",
+        "return True",
+    ]
+    return code == expected
+
+
+def source_digest(fn) -> str:
+    """SHA-256 of a function's source (for the log line when the patch is not applied)."""
+    try:
+        return hashlib.sha256(inspect.getsource(fn).encode()).hexdigest()[:12]
+    except (OSError, TypeError):
+        return "?"
+
+
+def publish_without_yield(queued_connection=None) -> bool:
+    """Patch ``QueuedConnection.write_data`` (see the module's text); True when patched (now or
+    before), False when rospy's code is not the one expected (then nothing is changed)."""
+    if queued_connection is None:
+        from rospy.impl.tcpros_pubsub import QueuedConnection as queued_connection
+    current = queued_connection.write_data
+    if getattr(current, "_franka_pi_patch", False):
+        return True
+    if not _source_as_expected(current):
+        log.warning("franka_control: rospy's QueuedConnection.write_data is not the code of rospy 1.15 (source "
+                    "%s): publishing left as it is (each publish yields the interpreter)", source_digest(current))
+        return False
+    queued_connection.write_data = _write_data
+    return True
