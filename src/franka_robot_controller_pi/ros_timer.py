@@ -91,6 +91,8 @@ class JumpProofTimer:
         self.period = period
         self.name = name
         self._callback = callback
+        if shared is not None and clock is not None:
+            raise ValueError("a timer takes a clock (its own thread) or a shared scheduler (its clock), not both")
         if shared is None and clock is None:
             shared = SharedTimers.rospy()
         self._shared = shared
@@ -128,7 +130,10 @@ class JumpProofTimer:
         self._stop.set()
 
     def join(self, timeout: Optional[float] = None) -> None:
-        """Wait until the timer has stopped (after :meth:`shutdown` or rospy's)."""
+        """Wait until the timer has stopped (after :meth:`shutdown` or rospy's).  Not from a timer
+        callback of the same shared thread (it would wait for itself): RuntimeError."""
+        if self._shared is not None and self._shared.in_thread():
+            raise RuntimeError(f"cannot join timer {self.name!r} from a timer callback: the timers share its thread")
         if self._thread is not None:
             self._thread.join(timeout)
         elif self._started:
@@ -217,7 +222,7 @@ class SharedTimers:
 
     def __init__(self, clock, is_wallclock: Callable, wake: Callable = lambda: None, name: str = "ros_timers"):
         self.clock = clock
-        self._now, self._wait, self._is_shutdown = clock
+        self._now, self._wait, _ = clock
         self._is_wallclock = is_wallclock
         self._wake = wake
         self.name = name
@@ -247,6 +252,21 @@ class SharedTimers:
             return self._thread is not None
 
     def _run(self) -> None:
+        try:
+            self._rounds()
+        except BaseException:  # noqa: BLE001 - the clock itself failed: end every timer, visibly
+            log.exception("%s: the shared timer thread failed; its timers are stopped", self.name)
+            with self._lock:
+                for t in self._timers:
+                    t._stop.set()
+                    t._ended.set()
+                self._timers = []
+        finally:
+            with self._lock:
+                if self._thread is threading.current_thread():
+                    self._thread = None  # (after a failure) the next add starts a new thread
+
+    def _rounds(self) -> None:
         while True:
             with self._lock:
                 self._added.clear()
@@ -258,12 +278,18 @@ class SharedTimers:
                         live.append(t)
                 self._timers = live
                 if not live:
-                    self._thread = None  # the next add starts a new thread
+                    self._thread = None  # under the lock: an add() from now on starts a new thread
                     return
+                live = list(live)  # a timer added during the round waits for the next one (a fresh now)
             now = self._now()
             left = MAX_WAIT_S
             for t in live:
-                more = t._poll(now)
+                try:
+                    more = t._poll(now)
+                except BaseException as exc:  # noqa: BLE001 - SystemExit in a callback: that timer ends, not all
+                    log.error("%s: callback raised %s: %s; this timer is stopped", t.name, type(exc).__name__, exc)
+                    t.shutdown()
+                    more = None
                 left = min(left, 0.0 if more is None else more)  # None: stopped, dropped next round
             if left <= 0.0 or self._added.is_set():
                 continue
@@ -271,6 +297,11 @@ class SharedTimers:
                 self._added.wait(left)
             else:
                 self._wait(left)
+
+    def in_thread(self) -> bool:
+        """True when called from this scheduler's thread (a timer callback)."""
+        with self._lock:
+            return self._thread is threading.current_thread()
 
 
 def survive_time_jumps(action_server, name: str = "action_status") -> None:

@@ -482,3 +482,97 @@ def test_a_timer_is_started_once():
     timer.join(30.0)
     with pytest.raises(RuntimeError, match="already started"):
         timer.start()
+
+
+def test_a_timer_made_by_a_callback_starts_from_the_time_it_was_made():
+    # the callback moves the time on and makes a timer: polled in the same round with the round's
+    # older time, the new timer took it for a jump back
+    clock = FakeClock(0.0)
+    shared = shared_on(clock)
+    made = {}
+
+    def first(event):
+        clock.t += 0.05  # the callback took 50 ms
+        made["b"] = JumpProofTimer(0.2, second, name="b", shared=shared)
+        made["a"].shutdown()
+
+    fired = []
+
+    def second(event):
+        fired.append(round(clock.t, 9))
+        made["b"].shutdown()
+
+    made["a"] = JumpProofTimer(0.1, first, name="a", shared=shared)
+    made["a"].join(30.0)
+    for _ in range(3000):
+        if "b" in made and not made["b"].is_alive():
+            break
+        threading.Event().wait(0.01)
+    assert made["b"].jumps == 0 and fired == pytest.approx([0.35], abs=1e-9)
+
+
+def test_a_callback_raising_system_exit_stops_its_timer_only():
+    clock = FakeClock(0.0)
+    shared = shared_on(clock)
+    count = {"ok": 0}
+    timers = {}
+
+    def ok(event):
+        count["ok"] += 1
+        if count["ok"] == 5:
+            timers["ok"].shutdown()
+
+    def leaves(event):
+        raise SystemExit(3)
+
+    timers["bad"] = JumpProofTimer(0.1, leaves, name="bad", shared=shared)
+    timers["ok"] = JumpProofTimer(0.1, ok, name="ok", shared=shared)
+    timers["ok"].join(30.0)
+    timers["bad"].join(30.0)
+    assert count["ok"] == 5 and timers["bad"].fired == 0
+    assert not timers["bad"].is_alive() and not timers["ok"].is_alive()
+    later = JumpProofTimer(0.1, lambda e: later.shutdown(), shared=shared)
+    later.join(30.0)
+    assert later.fired == 1
+
+
+def test_a_failing_clock_ends_every_timer_visibly():
+    clock = FakeClock(0.0)
+    calls = [0]
+
+    def now():
+        calls[0] += 1
+        if calls[0] > 3:
+            raise RuntimeError("rospy time not initialised")
+        return clock.t
+
+    shared = ros_timer.SharedTimers((now, clock.wait, clock.is_shutdown), lambda: False)
+    timers = [JumpProofTimer(0.1, lambda e: None, shared=shared) for _ in range(2)]
+    for t in timers:
+        t.join(30.0)
+    assert not any(t.is_alive() for t in timers) and not shared.is_running()
+
+
+def test_joining_from_a_timer_callback_is_refused():
+    clock = FakeClock(0.0)
+    shared = shared_on(clock)
+    seen = []
+    holder = {}
+
+    def cb(event):
+        try:
+            holder["other"].join(1.0)
+        except RuntimeError as exc:
+            seen.append(str(exc))
+        holder["me"].shutdown()
+        holder["other"].shutdown()
+
+    holder["other"] = JumpProofTimer(5.0, lambda e: None, name="other", shared=shared)
+    holder["me"] = JumpProofTimer(0.1, cb, name="me", shared=shared)
+    holder["me"].join(30.0)
+    assert seen and "from a timer callback" in seen[0]
+
+
+def test_a_clock_and_a_shared_scheduler_together_are_refused():
+    with pytest.raises(ValueError, match="not both"):
+        JumpProofTimer(0.1, lambda e: None, clock=FakeClock().clock(), shared=shared_on(FakeClock()), start=False)

@@ -2,6 +2,7 @@
 
 import logging
 import threading
+import time
 
 import pytest
 
@@ -55,7 +56,18 @@ def test_patched_publishing_relays_in_order_without_yielding(queued_connection, 
     from rospy.impl import tcpros_pubsub
 
     slept = []
-    monkeypatch.setattr(tcpros_pubsub.time, "sleep", lambda s: slept.append(s))
+
+    class Time:
+        """tcpros_pubsub's view of the time module: its sleep recorded, nothing else changed."""
+
+        def __getattr__(self, name):
+            return getattr(time, name)
+
+        @staticmethod
+        def sleep(s):
+            slept.append(s)
+
+    monkeypatch.setattr(tcpros_pubsub, "time", Time())
     transport = FakeTransport()
     conn = queued_connection(transport, 0)
     try:
@@ -92,6 +104,25 @@ def test_an_error_of_the_writer_thread_is_raised_once_by_the_next_write(queued_c
     with pytest.raises(BrokenPipeError, match="subscriber gone"):
         conn.write_data(b"a")
     assert conn.write_data(b"b") is True and conn._queue == [b"b"]
+
+
+def test_the_same_lines_at_another_nesting_are_not_taken_for_rospy_1_15():
+    class Nested:
+        def write_data(self, data):
+            with self._lock:
+                if self._error:
+                    error = self._error
+                    self._error = None
+                    raise error
+                if self._queue_size > 0 and len(self._queue) == self._queue_size:
+                    del self._queue[0]
+                    self._queue.append(data)
+                    self._cond_data_available.notify()
+            time.sleep(0)
+            return True
+
+    assert not rospy_patches._source_as_expected(Nested.write_data)
+    assert rospy_patches.publish_without_yield(Nested) is False
 
 
 def test_another_rospy_is_left_alone_with_a_warning(caplog):

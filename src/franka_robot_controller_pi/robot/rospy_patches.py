@@ -14,9 +14,11 @@ the code expected, it leaves rospy alone and says so.
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import inspect
 import logging
+import textwrap
 
 log = logging.getLogger("rosout")
 
@@ -38,30 +40,35 @@ def _write_data(self, data):
 _write_data._franka_pi_patch = True
 
 
+#: rospy 1.15's ``QueuedConnection.write_data`` (ros_comm 1.15.x, Debian 12 and Noetic), the code
+#: :func:`publish_without_yield` replaces, compared as a syntax tree (comments and layout aside).
+ROSPY_WRITE_DATA = """
+def write_data(self, data):
+    with self._lock:
+        if self._error:
+            error = self._error
+            self._error = None
+            raise error
+        if self._queue_size > 0 and len(self._queue) == self._queue_size:
+            del self._queue[0]
+        self._queue.append(data)
+        self._cond_data_available.notify()
+    time.sleep(0)
+    return True
+"""
+
+
+def _tree(src: str) -> str:
+    return ast.dump(ast.parse(textwrap.dedent(src)).body[0])
+
+
 def _source_as_expected(fn) -> bool:
-    """True when ``fn`` is rospy 1.15's write_data: the same statements as :func:`_write_data`
-    plus the ``time.sleep(0)`` (comments and blank lines aside)."""
+    """True when ``fn`` is rospy 1.15's write_data (:data:`ROSPY_WRITE_DATA`): the same syntax
+    tree, so the same statements at the same nesting."""
     try:
-        src = inspect.getsource(fn)
-    except (OSError, TypeError):
+        return _tree(inspect.getsource(fn)) == _tree(ROSPY_WRITE_DATA)
+    except (OSError, TypeError, SyntaxError, IndexError):
         return False
-    lines = [ln.strip() for ln in src.splitlines()]
-    code = [ln for ln in lines if ln and not ln.startswith("#")]
-    expected = [
-        "def write_data(self, data):",
-        "with self._lock:",
-        "if self._error:",
-        "error = self._error",
-        "self._error = None",
-        "raise error",
-        "if self._queue_size > 0 and len(self._queue) == self._queue_size:",
-        "del self._queue[0]",
-        "self._queue.append(data)",
-        "self._cond_data_available.notify()",
-        "time.sleep(0)",
-        "return True",
-    ]
-    return code == expected
 
 
 def source_digest(fn) -> str:
