@@ -33,6 +33,12 @@ import numpy as np
 #: Soft shape kinds and their ``size``: box [x, y, z] full lengths, cylinder [radius, height],
 #: sphere [radius] (as the rigid kinds of the scene).
 SOFT_SHAPES = {"soft_box": 3, "soft_cylinder": 2, "soft_sphere": 1}
+#: A bound on the probe tip's speed (m/s), for the steps skipped far from every soft object:
+#: twice the speed all seven joints at their velocity limits (16.5 rad/s summed) could give a
+#: point 1.3 m from each joint's axis (the Panda's reach from joint 1 to a tip beyond the hand
+#: is ~1.2 m).  The arm cannot move faster without the velocity reflex, and its ~18 kg would
+#: need seconds under any force the simulation applies to get there.
+TIP_SPEED_BOUND = 43.0
 
 
 def _bad(source: str, key: str, value, why: str) -> ValueError:
@@ -285,9 +291,17 @@ class SoftContact:
         p_hand = np.r_[ee_offset(has_hand) + self.ee_offset, 1.0]
         self._tip_in_com = (np.linalg.inv(T_com) @ p_hand)[:3]
         self._k = [hertz_stiffness(o.material, o.effective_radius(self.tip_radius)) for o in self.objects]
-        # Broad phase in plain floats: each object's bounding sphere (centre, (radius + tip)^2).
+        # Broad phase in plain floats: each object's bounding sphere (centre, (radius + tip)^2,
+        # radius + tip).
         self._bounds = [(float(o.position[0]), float(o.position[1]), float(o.position[2]),
-                         (_bounding_radius(o) + self.tip_radius) ** 2) for o in self.objects]
+                         (_bounding_radius(o) + self.tip_radius) ** 2, _bounding_radius(o) + self.tip_radius)
+                        for o in self.objects]
+        #: Skip the far-away steps (see :meth:`apply`); False: look at the tip every step.
+        self.skip_far = True
+        self._step_travel = TIP_SPEED_BOUND * float(sim.dt)
+        self._skip = 0
+        self._teleports = getattr(sim, "teleports", 0)
+        self._center_stale = False
         self._no_contact = ContactSample(force=np.zeros(3))
         self._visual_countdown = 0
         self.last = self._no_contact
@@ -335,22 +349,41 @@ class SoftContact:
         """Contact force of the step (called by PandaBullet.step before stepping).
 
         Most steps the tip is nowhere near a soft object: the bounding spheres say so from its
-        position alone, and the step costs one link-state query.  Near one, the exact distance
-        and the tip's velocity (for the damping) are computed."""
+        position alone, and the step costs one link-state query.  Far from all of them, the
+        steps that the tip cannot cross the gap in (at :data:`TIP_SPEED_BOUND`) skip even that
+        query (``skip_far``; at most :data:`MAX_SKIP` in a row, none after a teleport).  Near
+        one, the exact distance and the tip's velocity (for the damping) are computed."""
+        if self._skip:
+            if self.sim.teleports == self._teleports:
+                self._skip -= 1
+                self._center_stale = True
+                return
+            self._skip = 0  # the arm was set to another state: look again now
         px, py, pz = self._tip_position()
         near = False
-        for cx, cy, cz, r2 in self._bounds:
+        gap = math.inf
+        for cx, cy, cz, r2, r in self._bounds:
             dx, dy, dz = px - cx, py - cy, pz - cz
-            if dx * dx + dy * dy + dz * dz <= r2:
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 <= r2:
                 near = True
                 break
+            gap = min(gap, math.sqrt(d2) - r)
         if not near:
+            skipped = self._center_stale
             self._center = (px, py, pz)
+            self._center_stale = False
             self.last = self._no_contact
-            self._move_visual(self._center, False)
+            self._move_visual(self._center, skipped)
+            if self.skip_far:
+                # the tip moves at most _step_travel per step: after this look, it is outside every
+                # sphere at the starts of the next n steps if (n + 1) steps cannot cross the gap
+                self._skip = max(0, int(min(gap / self._step_travel, self.MAX_SKIP + 1.0)) - 1)
+                self._teleports = self.sim.teleports
             return
         center, vel = self.tip_state()
         self._center = center
+        self._center_stale = False
         sample = self._no_contact
         for o, k in zip(self.objects, self._k):
             dist, n = o.signed_distance(center)
@@ -368,11 +401,19 @@ class SoftContact:
 
     #: Steps between two updates of the tip's visual body away from contact (it only shows).
     VISUAL_EVERY = 16
+    #: Most steps skipped in a row far from the soft objects (ms at 1 kHz).
+    MAX_SKIP = 16
 
     @property
     def last_center(self) -> Optional[np.ndarray]:
-        """The tip's centre at the last step (None before the first)."""
-        return None if self._center is None else np.array(self._center, dtype=float)
+        """The tip's centre at the last step (None before the first).  After steps that skipped
+        the query (far from every soft object), the centre now: a step later than the last
+        step's start (use ``skip_far = False`` where every step's own centre is recorded)."""
+        if self._center is None:
+            return None
+        if self._center_stale:
+            return np.array(self._tip_position(), dtype=float)
+        return np.array(self._center, dtype=float)
 
     def _move_visual(self, center, now: bool) -> None:
         if self._tip_visual is None:

@@ -225,6 +225,7 @@ def run_probe(spec: ProbeSpec) -> ProbeRecord:
         loop = FrankaControlLoop(hw, cm)
         clock = SimTimeClock(DT, 0.0)
         contact = hw.soft_contact
+        contact.skip_far = False  # every recorded row takes the tip centre of its own step
         tool = np.array([0.0, 0.0, spec.tip_length, 1.0])
         q_lo, q_hi = np.asarray(FCI_LIMITS.q_min), np.asarray(FCI_LIMITS.q_max)
         dq_max = np.asarray(FCI_LIMITS.dq_max)
