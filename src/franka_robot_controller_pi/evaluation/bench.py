@@ -271,20 +271,35 @@ def bench_realtime(seconds: float) -> dict:
 
 
 def _realtime_loop(seconds: float) -> dict:
+    import gc
+
     clock = RealTimeClock(1e-3)
     with sim_rig(clock) as (hw, cm, nh, loop):
         nh.publish("/franka_robot/teleop_cmd", _joint_state(["panda_joint1"], [0.8], [0.3]))
         periods = []
         n = int(seconds * 1000)
+        # as franka_control does before its loop: what exists now is moved out of the collector's
+        # reach (a full collection over this process's heap took 58 ms a second into the run: one
+        # communication reflex of the bench, not of the node)
+        gc.collect()
+        gc.freeze()
+        clock.next()  # the collection's time is no robot period: the clock starts again from here
         t_start = time.perf_counter()
         missed_total = 0
-        for _ in range(n):
+        sent = nh.bus.published
+        for k in range(n):
             t, period = clock.next()
             missed = min(50, max(0, int(round(period / 1e-3)) - 1))  # as the node: late = lost packets
             missed_total += missed
             loop.cycle(t, period, missed)
             periods.append(period)
+            if k % 100 == 99:
+                # the fake bus keeps what the controllers publish, the node sends it away: kept for
+                # a minute, 30 Hz state messages made a 40 ms full collection 56 s into the run
+                for msgs in sent.values():
+                    msgs.clear()
         wall = time.perf_counter() - t_start
+        gc.unfreeze()
         p = np.array(periods[1:]) * 1e3
         dev = np.abs(p - 1.0)
         return {
