@@ -128,3 +128,23 @@ def test_the_skip_is_the_most_steps_the_tip_cannot_cross_the_gap_in(distance):
         assert (sc._skip + 1) * travel <= gap
     finally:
         hw.close()
+
+
+def test_the_visual_bodies_show_where_the_objects_and_the_tip_are_and_touch_nothing():
+    centre = (0.307, -0.3, 0.457)
+    hw = FrankaSimHW(load_sim_config(), scene=sphere_scene(centre))
+    try:
+        sc, c = hw.soft_contact, hw.sim.client
+        body = sc.bodies["s0"]
+        np.testing.assert_allclose(c.getBasePositionAndOrientation(body)[0], centre, atol=1e-9)
+        assert c.getVisualShapeData(body) and c.getVisualShapeData(sc._tip_visual)
+        hold = hw.sim.model.gravity(np.radians(START_POSE_DEG))
+        for _ in range(3 * sc.VISUAL_EVERY):
+            hw.sim.apply_torques(hold)
+            hw.sim.step()
+        tip = np.array(c.getBasePositionAndOrientation(sc._tip_visual)[0])
+        assert np.linalg.norm(tip - sc.tip_center()) < 1e-3  # it follows the tip (every few steps)
+        for b in (body, sc._tip_visual):
+            assert c.getContactPoints(bodyA=b) == ()
+    finally:
+        hw.close()
