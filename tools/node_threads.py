@@ -30,7 +30,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src"))
 
 from franka_robot_controller_pi.evaluation.bench import JOINT_NAMES, _joint_state, _node_pid  # noqa: E402
-from franka_robot_controller_pi.evaluation.demo import RosSession, wait_for_controller  # noqa: E402
+from franka_robot_controller_pi.evaluation.demo import RosSession  # noqa: E402
 
 TICK = os.sysconf("SC_CLK_TCK")
 
@@ -131,6 +131,7 @@ def main(argv=None) -> int:
     ap.add_argument("--record", help="py-spy raw stacks of the window into this file")
     ap.add_argument("--top", type=int, default=25)
     ap.add_argument("--thread", default="MainThread", help="the thread whose functions --record prints")
+    ap.add_argument("--pin", type=int, help="pin every thread of franka_control to this CPU (taskset) before measuring")
     args = ap.parse_args(argv)
 
     import rospy
@@ -139,17 +140,17 @@ def main(argv=None) -> int:
     log = os.path.join(ROOT, ".ws", "node_threads_roslaunch.log")
     os.makedirs(os.path.dirname(log), exist_ok=True)
     with RosSession("joint_position_controller.launch", ["sim_time:=true", "speed:=0", *args.args], log) as session:
-        if not session.wait_for_master():
-            print(f"roslaunch did not come up; see {log}", file=sys.stderr)
-            return 1
-        rospy.init_node("node_threads", anonymous=True, disable_signals=True)
-        if not wait_for_controller("joint_position_controller_pi"):
-            print(f"the trapezoid controller did not start; see {log}", file=sys.stderr)
+        problem = session.bring_up("node_threads")
+        if problem:
+            print(f"node_threads: {problem}; see {log}", file=sys.stderr)
             return 1
         pub = rospy.Publisher("/franka_robot/teleop_cmd", _joint_state([], [], []).__class__, queue_size=1, latch=True)
         if not args.rest:
             pub.publish(_joint_state(JOINT_NAMES, [1.5, 0.5, 1.5, -0.5, 1.5, 3.0, 1.5], [0.1] * 7))
         pid = _node_pid("/franka_control")
+        if args.pin is not None:
+            for tid in os.listdir(f"/proc/{pid}/task"):
+                os.sched_setaffinity(int(tid), {args.pin})
         time.sleep(2.0)
         names = thread_names(pid)
         spy = None

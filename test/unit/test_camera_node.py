@@ -126,6 +126,24 @@ def test_scheduler_takes_every_other_state_at_15_of_30_hz():
     assert all(d >= 1 / 15 - 0.002 for d in np.diff(taken))
 
 
+def test_scheduler_after_a_late_frame_waits_a_period_from_it():
+    s = FrameScheduler(10.0)
+    assert s.due(1.0)
+    assert s.due(1.17)  # the renderer was busy: this state came 70 ms after the frame's due time
+    assert not s.due(1.2), "a frame 30 ms after the last one"
+    assert s.due(1.27)
+
+
+def test_no_two_frames_closer_than_a_period_whatever_the_states_timing():
+    rng = np.random.default_rng(7)
+    for fps in (10.0, 15.0, 30.0):
+        s = FrameScheduler(fps)
+        stamps = np.cumsum(rng.choice([0.001, 0.0333, 0.0334, 0.05, 0.1, 0.3], size=3000))
+        taken = [t for t in stamps if s.due(float(t))]
+        assert len(taken) > 100
+        assert np.diff(taken).min() >= 1.0 / fps - 2 * s.tolerance - 1e-12
+
+
 def test_scheduler_skips_when_behind_and_restarts_when_time_goes_back():
     s = FrameScheduler(10.0)
     assert s.due(1.0)

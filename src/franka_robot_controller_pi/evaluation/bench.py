@@ -446,16 +446,14 @@ def bench_node(seconds: float, launch_args=(), camera_topics=(), speed: float = 
     import rospy
     from rosgraph_msgs.msg import Clock
 
-    from .demo import RosSession, wait_for_controller
+    from .demo import RosSession
 
     log = os.path.join(ROOT, ".ws", "bench_node_roslaunch.log")
     args = ["sim_time:=true", f"speed:={speed:g}", *launch_args]
     with RosSession("joint_position_controller.launch", args, log) as session:
-        if not session.wait_for_master():
-            raise RuntimeError(f"bench: roslaunch did not come up; see {log}")
-        rospy.init_node("franka_bench", anonymous=True, disable_signals=True)
-        if not wait_for_controller("joint_position_controller_pi"):
-            raise RuntimeError(f"bench: the trapezoid controller did not start; see {log}")
+        problem = session.bring_up("franka_bench")
+        if problem:
+            raise RuntimeError(f"bench: {problem}; see {log}")
         frames = {t: [] for t in camera_topics}
         subs = []
         if camera_topics:

@@ -65,6 +65,18 @@ class RosSession:
             time.sleep(0.1)
         return False
 
+    def bring_up(self, node_name: str, controller: str = "joint_position_controller_pi"):
+        """Wait for the launch's master, make this process the ROS node ``node_name`` (anonymous)
+        and wait until ``controller`` runs: None when all is up, else what did not come up."""
+        import rospy
+
+        if not self.wait_for_master():
+            return "roslaunch did not come up"
+        rospy.init_node(node_name, anonymous=True, disable_signals=True)
+        if not wait_for_controller(controller):
+            return f"{controller} did not start within 60 s"
+        return None
+
     def run(self, *cmd, timeout=600.0) -> subprocess.CompletedProcess:
         return subprocess.run(list(cmd), env=self.env, capture_output=True, text=True, timeout=timeout)
 
@@ -196,12 +208,9 @@ def main(argv=None) -> int:
     with RosSession("joint_position_controller.launch", launch_args, log_path) as session:
         import rospy
 
-        if not session.wait_for_master():
-            print(f"demo: roslaunch did not come up; see {log_path}", file=sys.stderr)
-            return 1
-        rospy.init_node("franka_demo", anonymous=True, disable_signals=True)
-        if not wait_for_controller("joint_position_controller_pi"):
-            print(f"demo: joint_position_controller_pi did not start within 60 s; see {log_path}", file=sys.stderr)
+        problem = session.bring_up("franka_demo")
+        if problem:
+            print(f"demo: {problem}; see {log_path}", file=sys.stderr)
             return 1
         recorder = JointRecorder()
         teleop = ["rosrun", PKG, "teleop_cmd", "--file"]

@@ -117,20 +117,17 @@ class Mover:
 
 
 def measure(args) -> dict:
-    import rospy
 
-    from .demo import RosSession, wait_for_controller
+    from .demo import RosSession
     from .flood import Collector
 
     log = os.path.join(SOURCE_ROOT, ".ws", "hogs_roslaunch.log")
     res: dict = {"phases": {}, "hogs": args.hogs, "flood": args.flood}
     hogs = []
     with RosSession("joint_position_controller.launch", list(args.launch_arg), log) as session:
-        if not session.wait_for_master():
-            raise RuntimeError(f"hogs: roslaunch did not come up; see {log}")
-        rospy.init_node("franka_hogs_bench", anonymous=True, disable_signals=True)
-        if not wait_for_controller("joint_position_controller_pi"):
-            raise RuntimeError(f"hogs: the trapezoid controller did not start; see {log}")
+        problem = session.bring_up("franka_hogs_bench")
+        if problem:
+            raise RuntimeError(f"hogs: {problem}; see {log}")
         col = Collector()
         pace = Pace()
         mover = Mover(args.goal_period)

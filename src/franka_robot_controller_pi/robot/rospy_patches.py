@@ -22,6 +22,7 @@ import textwrap
 
 log = logging.getLogger("rosout")
 
+
 def _write_data(self, data):
     """rospy's ``QueuedConnection.write_data`` (1.15) without its ``time.sleep(0)``."""
     with self._lock:
@@ -40,33 +41,26 @@ def _write_data(self, data):
 _write_data._franka_pi_patch = True
 
 
-#: rospy 1.15's ``QueuedConnection.write_data`` (ros_comm 1.15.x, Debian 12 and Noetic), the code
-#: :func:`publish_without_yield` replaces, compared as a syntax tree (comments and layout aside).
-ROSPY_WRITE_DATA = """
-def write_data(self, data):
-    with self._lock:
-        if self._error:
-            error = self._error
-            self._error = None
-            raise error
-        if self._queue_size > 0 and len(self._queue) == self._queue_size:
-            del self._queue[0]
-        self._queue.append(data)
-        self._cond_data_available.notify()
-    time.sleep(0)
-    return True
-"""
+def _tree(src: str) -> ast.FunctionDef:
+    return ast.parse(textwrap.dedent(src)).body[0]
 
 
-def _tree(src: str) -> str:
-    return ast.dump(ast.parse(textwrap.dedent(src)).body[0])
+def _rospy_tree() -> str:
+    """rospy 1.15's ``QueuedConnection.write_data`` (ros_comm 1.15.x, Debian 12 and Noetic) as a
+    syntax tree: :func:`_write_data` with ``time.sleep(0)`` before its ``return True`` (under the
+    name write_data, without the docstring)."""
+    fn = _tree(inspect.getsource(_write_data))
+    fn.name = "write_data"
+    body = fn.body[1:] if isinstance(fn.body[0], ast.Expr) and isinstance(fn.body[0].value, ast.Constant) else fn.body
+    fn.body = body[:-1] + [ast.parse("time.sleep(0)").body[0]] + body[-1:]
+    return ast.dump(fn)
 
 
 def _source_as_expected(fn) -> bool:
-    """True when ``fn`` is rospy 1.15's write_data (:data:`ROSPY_WRITE_DATA`): the same syntax
-    tree, so the same statements at the same nesting."""
+    """True when ``fn`` is rospy 1.15's write_data (:func:`_rospy_tree`): the same syntax tree, so
+    the same statements at the same nesting (comments and layout aside)."""
     try:
-        return _tree(inspect.getsource(fn)) == _tree(ROSPY_WRITE_DATA)
+        return ast.dump(_tree(inspect.getsource(fn))) == _rospy_tree()
     except (OSError, TypeError, SyntaxError, IndexError):
         return False
 

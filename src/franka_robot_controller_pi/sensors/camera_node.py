@@ -47,8 +47,8 @@ WORLD_FRAME = "panda_link0"
 
 class FrameScheduler:
     """Which joint-state stamps become frames: the first, then each one at least a period after
-    the last frame's (on the frame grid while keeping up; re-anchored after a gap or when time
-    jumps back, e.g. a restarted simulation)."""
+    the last frame's, less twice the tolerance (on the frame grid while keeping up; re-anchored
+    after a gap or when time jumps back, e.g. a restarted simulation)."""
 
     def __init__(self, fps: float, tolerance: float = 1e-3):
         if not (math.isfinite(fps) and fps > 0.0):
@@ -62,6 +62,10 @@ class FrameScheduler:
         if self.last is not None and stamp < self.last:
             self.next = None  # time went back
         if self.next is not None and stamp < self.next - self.tolerance:
+            return False
+        if self.last is not None and self.next is not None and stamp < self.last + self.period - 2.0 * self.tolerance:
+            # the last frame came late (the renderer was busy) but within a period, so the grid was
+            # kept: the grid alone let the state after it through, 33 ms later at 15 fps of 30 Hz
             return False
         if self.next is None or stamp >= self.next + self.period:
             self.next = stamp + self.period
