@@ -28,9 +28,11 @@
   <arg name="camera" default="false" doc="the wrist RealSense D435: camera node, /camera/... topics (config/camera.yaml)"/>
   <arg name="camera_config" default="$(find franka_robot_controller_pi)/config/camera.yaml" doc="the camera's streams, mount and realism options"/>
   <arg name="realtime_config" default="auto" doc="auto: the 1 kHz loop on SCHED_FIFO in real time where permitted (else one warning); enforce: refuse to start without it, as libfranka; ignore: never"/>
+  <arg name="cpu_affinity" default="auto" doc="auto: in simulated time every thread of franka_control on one CPU (the interpreter lock stays on it; real time left to the kernel); none: never; a number: that CPU"/>
 
   <include file="$(find franka_robot_controller_pi)/launch/joint_position_controller.launch">
     <arg name="realtime_config" value="$(arg realtime_config)"/>
+    <arg name="cpu_affinity" value="$(arg cpu_affinity)"/>
     <arg name="camera_config" value="$(arg camera_config)"/>
     <arg name="camera" value="$(arg camera)"/>
     <arg name="robot_ip" value="$(arg robot_ip)"/>

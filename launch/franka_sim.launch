@@ -25,6 +25,7 @@
   <arg name="camera" default="false" doc="the wrist RealSense D435: camera node, /camera/... topics (config/camera.yaml)"/>
   <arg name="camera_config" default="$(find franka_robot_controller_pi)/config/camera.yaml" doc="the camera's streams, mount and realism options"/>
   <arg name="realtime_config" default="auto" doc="auto: the 1 kHz loop on SCHED_FIFO in real time where permitted (else one warning); enforce: refuse to start without it, as libfranka; ignore: never"/>
+  <arg name="cpu_affinity" default="auto" doc="auto: in simulated time every thread of franka_control on one CPU (the interpreter lock stays on it; real time left to the kernel); none: never; a number: that CPU"/>
 
   <param name="/use_sim_time" value="$(arg sim_time)"/>
   <param name="robot_description"
@@ -50,6 +51,7 @@
     <param name="scene_publish_rate" value="$(arg publish_rate)"/>
     <rosparam command="load" file="$(find franka_robot_controller_pi)/config/franka_control_node.yaml"/>
     <param name="realtime_config" value="$(arg realtime_config)"/>
+    <param name="cpu_affinity" value="$(arg cpu_affinity)"/>
   </node>
 
   <node name="state_controller_spawner" pkg="franka_robot_controller_pi" type="spawner" output="screen"

@@ -150,7 +150,10 @@ def main(argv=None) -> int:
         pid = _node_pid("/franka_control")
         if args.pin is not None:
             for tid in os.listdir(f"/proc/{pid}/task"):
-                os.sched_setaffinity(int(tid), {args.pin})
+                try:
+                    os.sched_setaffinity(int(tid), {args.pin})
+                except ProcessLookupError:
+                    pass  # the thread ended
         time.sleep(2.0)
         names = thread_names(pid)
         spy = None

@@ -86,6 +86,20 @@ class ControllerManagerNodeTest(unittest.TestCase):
                 proc.kill()
 
 
+    def test_in_simulated_time_every_thread_of_the_node_is_on_one_cpu(self):
+        # cpu_affinity auto (the launch file's default): simulated time, so one CPU for the node
+        import xmlrpc.client
+
+        import rosgraph
+
+        uri = rosgraph.Master("/cm_test").lookupNode("/franka_control")
+        _, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/cm_test")
+        allowed = os.sched_getaffinity(0)
+        masks = {int(t): os.sched_getaffinity(int(t)) for t in os.listdir(f"/proc/{pid}/task")}
+        self.assertGreater(len(masks), 10)
+        want = {max(allowed)} if len(allowed) > 1 else allowed
+        self.assertTrue(all(m == want for m in masks.values()), f"threads' CPUs: {masks}")
+
 if __name__ == "__main__":
     rospy.init_node("test_controller_manager_node")
     rostest.rosrun("franka_robot_controller_pi", "controller_manager", ControllerManagerNodeTest)

@@ -117,3 +117,55 @@ def test_lock_memory_locks_or_says_why():
     finally:
         libc.munlockall()
     assert locked_kb() == 0
+
+
+# -- cpu_affinity ---------------------------------------------------------------------------------
+
+
+def test_cpu_affinity_auto_pins_in_simulated_time_only_and_where_there_is_a_choice():
+    from franka_robot_controller_pi.robot.realtime import cpu_affinity_target
+
+    assert cpu_affinity_target("auto", True, {0, 1}) == 1
+    assert cpu_affinity_target("auto", True, {0, 2, 5}) == 5
+    assert cpu_affinity_target("auto", False, {0, 1}) is None  # real time: the kernel's choice
+    assert cpu_affinity_target("auto", True, {3}) is None  # one CPU: nothing to choose
+    assert cpu_affinity_target("none", True, {0, 1}) is None
+    assert cpu_affinity_target("0", True, {0, 1}) == 0
+    assert cpu_affinity_target("1", False, {0, 1}) == 1  # a number holds in real time too
+    with pytest.raises(ValueError, match="CPU 7 is not one this process may run on \\(0, 1\\)"):
+        cpu_affinity_target("7", True, {0, 1})
+    with pytest.raises(ValueError, match="auto, none or a CPU number"):
+        cpu_affinity_target("fast", True, {0, 1})
+
+
+PIN_CHILD = r"""
+import json, os, threading
+from franka_robot_controller_pi.robot.realtime import pin_threads
+stop = threading.Event()
+before = threading.Thread(target=stop.wait)
+before.start()
+cpu = max(os.sched_getaffinity(0))
+n = pin_threads(cpu)
+after_masks = []
+def later():
+    after_masks.append(sorted(os.sched_getaffinity(0)))
+    child = threading.Thread(target=lambda: after_masks.append(sorted(os.sched_getaffinity(0))))
+    child.start(); child.join()
+t = threading.Thread(target=later); t.start(); t.join()
+masks = {tid: sorted(os.sched_getaffinity(int(tid))) for tid in os.listdir("/proc/self/task")}
+stop.set(); before.join()
+print(json.dumps({"cpu": cpu, "n": n, "masks": masks, "later": after_masks}))
+"""
+
+
+def test_pin_threads_puts_every_thread_and_later_ones_on_the_cpu():
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", PIN_CHILD], capture_output=True, text=True, timeout=120, check=True)
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    cpu = got["cpu"]
+    assert got["n"] >= 2  # this thread and the one started before
+    assert all(mask == [cpu] for mask in got["masks"].values()), got["masks"]
+    assert got["later"] == [[cpu], [cpu]]

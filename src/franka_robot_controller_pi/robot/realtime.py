@@ -22,6 +22,9 @@ import threading
 
 REALTIME_CONFIGS = ("auto", "enforce", "ignore")
 
+#: ``~cpu_affinity``: auto (one CPU in simulated time), none, or a CPU number.
+CPU_AFFINITY_AUTO, CPU_AFFINITY_NONE = "auto", "none"
+
 
 def wants_realtime(realtime_config: str, sim_time: bool) -> bool:
     """Whether the loop asks for real-time scheduling (see the module docstring)."""
@@ -82,3 +85,61 @@ def scheduling(tid: int | None = None) -> tuple:
     policy = os.sched_getscheduler(tid)
     names = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR"}
     return names.get(policy, str(policy)), os.sched_getparam(tid).sched_priority
+
+
+# -- one CPU for the whole node (simulated time) ---------------------------------------------------
+#
+# In simulated time as fast as possible the loop never sleeps: the node is one core's Python,
+# and every other thread (publishers, timers, rospy's connection writers, /clock) takes the
+# interpreter lock from it now and then.  Spread over two CPUs each hand-over wakes a thread on
+# the other CPU, which on a VM whose idle vCPUs halt is an inter-processor interrupt and a wake-up
+# of tens of microseconds, both ways.  On one CPU a hand-over is an ordinary context switch.
+# Measured with tools/node_threads.py (2026-12-25, 2-core VM, speed 0, alternating pairs): pinned
+# 11.7 / 12.3 / 8.0x against 7.4 / 8.0 / 7.2x unpinned, CPU per simulated ms 81-125 against
+# 129-144 us.  In real time the loop sleeps most of each millisecond and runs on SCHED_FIFO: the
+# node is left to the kernel there.
+
+
+def choose_cpu(allowed=None) -> int:
+    """The CPU for ``cpu_affinity`` auto: the highest-numbered one this process may run on (CPU 0
+    tends to take more of the machine's interrupts)."""
+    allowed = sorted(os.sched_getaffinity(0) if allowed is None else allowed)
+    if not allowed:
+        raise OSError("no CPU allowed for this process")
+    return allowed[-1]
+
+
+def cpu_affinity_target(setting: str, sim_time: bool, allowed=None):
+    """The CPU to pin the node to for ``~cpu_affinity`` = ``setting`` (None: leave it to the kernel).
+    Raises ValueError for a setting that is not auto, none or a CPU this process may use."""
+    allowed = set(os.sched_getaffinity(0) if allowed is None else allowed)
+    text = str(setting).strip().lower()
+    if text == CPU_AFFINITY_NONE:
+        return None
+    if text == CPU_AFFINITY_AUTO:
+        return choose_cpu(allowed) if sim_time and len(allowed) > 1 else None
+    try:
+        cpu = int(text)
+    except ValueError:
+        raise ValueError(f"parameter ~cpu_affinity must be auto, none or a CPU number, got {setting!r}") from None
+    if cpu not in allowed:
+        raise ValueError(f"parameter ~cpu_affinity: CPU {cpu} is not one this process may run on "
+                         f"({', '.join(str(c) for c in sorted(allowed))})")
+    return cpu
+
+
+def pin_threads(cpu: int) -> int:
+    """Every thread of this process on ``cpu`` (threads started later inherit it from their
+    parent); returns how many threads were pinned.  Raises OSError if the calling thread may not."""
+    os.sched_setaffinity(0, {cpu})
+    pinned = 1
+    me = threading.get_native_id()
+    for tid in _threads():
+        if tid == me:
+            continue
+        try:
+            os.sched_setaffinity(tid, {cpu})
+            pinned += 1
+        except OSError:  # the thread ended meanwhile
+            pass
+    return pinned

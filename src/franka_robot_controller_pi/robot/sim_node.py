@@ -41,6 +41,10 @@ services (:mod:`franka_services`); in simulated time it publishes ``/clock``.  P
   and refuses to start if that is not permitted, as libfranka does; ``auto``: SCHED_FIFO in real
   time where permitted, else one warning and ordinary scheduling (simulated time: ordinary);
   ``ignore``: ordinary scheduling.  With SCHED_FIFO the memory mapped at start is locked.
+* ``~cpu_affinity`` (auto): ``auto`` puts every thread of the node on one CPU in simulated time
+  (the highest-numbered it may use; the interpreter lock's hand-overs between its threads then
+  stay on that CPU, see :mod:`.realtime`) and leaves real time to the kernel; ``none``: never;
+  a CPU number: that CPU, in either mode.
 """
 
 from __future__ import annotations
@@ -59,7 +63,15 @@ from typing import Optional
 from ..ros_timer import survive_time_jumps
 from .clocks import RealTimeClock, SimTimeClock
 from .loop_stats import GcWatch, LoopStats, encode, process_summary
-from .realtime import REALTIME_CONFIGS, demote_others, lock_memory, set_realtime, wants_realtime
+from .realtime import (
+    REALTIME_CONFIGS,
+    cpu_affinity_target,
+    demote_others,
+    lock_memory,
+    pin_threads,
+    set_realtime,
+    wants_realtime,
+)
 
 log = logging.getLogger("franka_robot_controller_pi.franka_control")
 
@@ -93,6 +105,7 @@ class NodeConfig:
     arm_id: str = "panda"
     scene: str = ""
     scene_publish_rate: float = 30.0
+    cpu_affinity: str = "auto"
 
     @staticmethod
     def from_params(get) -> NodeConfig:
@@ -129,6 +142,12 @@ class NodeConfig:
                                  f"got {value!r}")
             return value
 
+        def as_cpu_affinity(value):
+            text = str(value).strip().lower()
+            if text in ("auto", "none") or (text.isdigit() and not isinstance(value, bool)):
+                return text
+            raise ValueError(f"parameter ~cpu_affinity must be auto, none or a CPU number, got {value!r}")
+
         realtime = get("realtime", "paced")
         if realtime not in REALTIME_MODES:
             raise ValueError(f"parameter ~realtime must be one of {', '.join(REALTIME_MODES)}, got {realtime!r}")
@@ -154,6 +173,7 @@ class NodeConfig:
             arm_id=as_arm_id(get("arm_id", "panda")),
             scene=str(get("scene", "") or ""),
             scene_publish_rate=as_float("scene_publish_rate", 30.0, 1e-3, 1000.0),
+            cpu_affinity=as_cpu_affinity(get("cpu_affinity", "auto")),
         )
 
 
@@ -484,6 +504,20 @@ def main(argv=None) -> int:
         return 2
     if cfg.robot_ip:
         rospy.loginfo(f"franka_control: robot_ip {cfg.robot_ip!r} is unused: this is the simulated robot")
+    try:
+        cpu = cpu_affinity_target(cfg.cpu_affinity, cfg.sim_time)
+    except ValueError as exc:
+        rospy.logfatal(f"franka_control: {exc}")
+        return 2
+    if cpu is not None:
+        try:
+            n = pin_threads(cpu)
+        except OSError as exc:
+            rospy.logwarn(f"franka_control: could not put the node on CPU {cpu} ({exc}): its threads stay spread "
+                          f"(cpu_affinity {cfg.cpu_affinity})")
+        else:
+            rospy.loginfo(f"franka_control: every thread of the node on CPU {cpu} (cpu_affinity {cfg.cpu_affinity}; "
+                          f"{n} threads now, the others inherit it): the interpreter lock's hand-overs stay on one CPU")
     gripper_params = None
     if cfg.load_gripper:
         try:
