@@ -203,8 +203,9 @@ class FaultsTest(unittest.TestCase):
         spawner = spawn()
         self.assertTrue(wait_until(lambda: VEL in controller_states(self.lister), timeout=60.0))
         spawner.send_signal(signal.SIGTERM)
-        spawner.wait(timeout=30.0)
-        self.assertTrue(wait_until(lambda: VEL not in controller_states(self.lister), timeout=30.0))
+        out, _ = spawner.communicate(timeout=30.0)
+        self.assertTrue(wait_until(lambda: VEL not in controller_states(self.lister), timeout=30.0),
+                        f"the spawner stopped with SIGTERM left {VEL} loaded; it said:\n{out}")
         self.assert_stack_works(joint=0, delta=-0.05)
 
     # -- the ROS master killed ----------------------------------------------------------------------

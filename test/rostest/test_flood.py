@@ -62,8 +62,10 @@ class FloodTest(unittest.TestCase):
     def test_floods_during_a_motion(self):
         pub = rospy.Publisher("/franka_robot/teleop_cmd", JointState, queue_size=1, latch=True)
         self.assertTrue(wait_until(lambda: pub.get_num_connections() > 0, 30.0))
-        goal = 0.6  # from 0 at 0.01 rad/s: a minute of simulated time, under way during the flood
-        pub.publish(JointState(name=["panda_joint1"], position=[goal], velocity=[0.01]))
+        # from 0 at 0.001 rad/s: 10 min of simulated time, under way during the flood (the flood's
+        # ~11 s of wall time were more than the 60 s of a 0.01 rad/s motion once the node ran at 11x)
+        goal = 0.6
+        pub.publish(JointState(name=["panda_joint1"], position=[goal], velocity=[0.001]))
         self.assertIsNotNone(self.status.wait_for(lambda m: m.active and m.goal[0] == goal, timeout=30.0))
         before = self.summary()
         with self._lock:
