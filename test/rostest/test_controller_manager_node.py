@@ -94,8 +94,15 @@ class ControllerManagerNodeTest(unittest.TestCase):
 
         uri = rosgraph.Master("/cm_test").lookupNode("/franka_control")
         _, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/cm_test")
-        allowed = os.sched_getaffinity(0)
-        masks = {int(t): os.sched_getaffinity(int(t)) for t in os.listdir(f"/proc/{pid}/task")}
+        with open(f"/proc/{pid}/stat") as fh:
+            launcher = int(fh.read().rsplit(")", 1)[1].split()[1])  # roslaunch: the CPUs it allowed
+        allowed = os.sched_getaffinity(launcher)
+        masks = {}
+        for t in os.listdir(f"/proc/{pid}/task"):
+            try:
+                masks[int(t)] = os.sched_getaffinity(int(t))
+            except ProcessLookupError:  # a thread that ended meanwhile (one per XML-RPC request)
+                pass
         self.assertGreater(len(masks), 10)
         want = {max(allowed)} if len(allowed) > 1 else allowed
         self.assertTrue(all(m == want for m in masks.values()), f"threads' CPUs: {masks}")

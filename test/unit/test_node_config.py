@@ -96,7 +96,8 @@ def test_realtime_config():
 
 def test_cpu_affinity():
     assert NodeConfig.from_params(getter({})).cpu_affinity == "auto"
-    for value, want in (("none", "none"), ("NONE", "none"), (" auto ", "auto"), ("1", "1"), (0, "0"), (3, "3")):
+    for value, want in (("none", "none"), ("NONE", "none"), (" auto ", "auto"), ("1", "1"), (0, "0"), (3, "3"),
+                        (None, "auto")):
         assert NodeConfig.from_params(getter({"cpu_affinity": value})).cpu_affinity == want
     for bad in ("fast", -1, 1.5, True, "", "0,1"):
         with pytest.raises(ValueError, match="~cpu_affinity must be auto, none or a CPU number"):

@@ -144,6 +144,13 @@ from franka_robot_controller_pi.robot.realtime import pin_threads
 stop = threading.Event()
 before = threading.Thread(target=stop.wait)
 before.start()
+# a thread that keeps starting threads while the pinning runs (rospy's servers start one per
+# connection): none of them may escape
+spawned = []
+def spawner():
+    while not stop.is_set() and len(spawned) < 300:
+        t = threading.Thread(target=stop.wait); t.start(); spawned.append(t)
+starter = threading.Thread(target=spawner); starter.start()
 cpu = max(os.sched_getaffinity(0))
 n = pin_threads(cpu)
 after_masks = []
@@ -153,7 +160,8 @@ def later():
     child.start(); child.join()
 t = threading.Thread(target=later); t.start(); t.join()
 masks = {tid: sorted(os.sched_getaffinity(int(tid))) for tid in os.listdir("/proc/self/task")}
-stop.set(); before.join()
+stop.set(); before.join(); starter.join()
+for t in spawned: t.join()
 print(json.dumps({"cpu": cpu, "n": n, "masks": masks, "later": after_masks}))
 """
 

@@ -94,10 +94,13 @@ def scheduling(tid: int | None = None) -> tuple:
 # interpreter lock from it now and then.  Spread over two CPUs each hand-over wakes a thread on
 # the other CPU, which on a VM whose idle vCPUs halt is an inter-processor interrupt and a wake-up
 # of tens of microseconds, both ways.  On one CPU a hand-over is an ordinary context switch.
-# Measured with tools/node_threads.py (2026-12-25, 2-core VM, speed 0, alternating pairs): pinned
-# 11.7 / 12.3 / 8.0x against 7.4 / 8.0 / 7.2x unpinned, CPU per simulated ms 81-125 against
-# 129-144 us.  In real time the loop sleeps most of each millisecond and runs on SCHED_FIFO: the
-# node is left to the kernel there.
+# Measured with tools/node_threads.py (2026-12-25, 2-core VM, speed 0, cpu_affinity auto against
+# none, alternating, 3 pairs): 11.77 / 9.51 / 11.74x against 6.30 / 6.63 / 8.79x (mean +52 %),
+# CPU per simulated ms 84-104 against 120-164 us.  In real time the loop sleeps most of each
+# millisecond and runs on SCHED_FIFO: the node is left to the kernel there (a CPU number puts it
+# on one CPU anyway, every thread then real-time on it: see the warning in sim_node).  With the
+# GUI, PyBullet's own threads are not measured on one CPU: auto leaves them alone too.  Every
+# node on a host picks the same CPU (the highest): give others a number.
 
 
 def choose_cpu(allowed=None) -> int:
@@ -110,8 +113,9 @@ def choose_cpu(allowed=None) -> int:
 
 
 def cpu_affinity_target(setting: str, sim_time: bool, allowed=None):
-    """The CPU to pin the node to for ``~cpu_affinity`` = ``setting`` (None: leave it to the kernel).
-    Raises ValueError for a setting that is not auto, none or a CPU this process may use."""
+    """The CPU to pin the node to for ``~cpu_affinity`` = ``setting`` (None: leave it to the kernel);
+    ``sim_time``: whether auto pins (the node passes simulated time without the GUI).  Raises
+    ValueError for a setting that is not auto, none or a CPU this process may use."""
     allowed = set(os.sched_getaffinity(0) if allowed is None else allowed)
     text = str(setting).strip().lower()
     if text == CPU_AFFINITY_NONE:
@@ -128,18 +132,24 @@ def cpu_affinity_target(setting: str, sim_time: bool, allowed=None):
     return cpu
 
 
-def pin_threads(cpu: int) -> int:
-    """Every thread of this process on ``cpu`` (threads started later inherit it from their
-    parent); returns how many threads were pinned.  Raises OSError if the calling thread may not."""
+def pin_threads(cpu: int, rounds: int = 10) -> int:
+    """Every thread of this process on ``cpu`` (threads started later inherit it from the thread
+    that starts them); returns how many threads are on it.  A thread that was not pinned yet may
+    start one meanwhile (rospy's servers start a thread per connection), so the threads are
+    listed again until one pass finds them all on ``cpu`` (at most ``rounds`` passes).  Raises
+    OSError if the calling thread may not be pinned."""
     os.sched_setaffinity(0, {cpu})
-    pinned = 1
-    me = threading.get_native_id()
-    for tid in _threads():
-        if tid == me:
-            continue
-        try:
-            os.sched_setaffinity(tid, {cpu})
-            pinned += 1
-        except OSError:  # the thread ended meanwhile
-            pass
-    return pinned
+    want = {cpu}
+    for _ in range(rounds):
+        moved = 0
+        tids = _threads()
+        for tid in tids:
+            try:
+                if os.sched_getaffinity(tid) != want:
+                    os.sched_setaffinity(tid, want)
+                    moved += 1
+            except ProcessLookupError:  # the thread ended meanwhile
+                pass
+        if moved == 0:
+            return len(tids)
+    return len(_threads())

@@ -42,9 +42,9 @@ services (:mod:`franka_services`); in simulated time it publishes ``/clock``.  P
   time where permitted, else one warning and ordinary scheduling (simulated time: ordinary);
   ``ignore``: ordinary scheduling.  With SCHED_FIFO the memory mapped at start is locked.
 * ``~cpu_affinity`` (auto): ``auto`` puts every thread of the node on one CPU in simulated time
-  (the highest-numbered it may use; the interpreter lock's hand-overs between its threads then
-  stay on that CPU, see :mod:`.realtime`) and leaves real time to the kernel; ``none``: never;
-  a CPU number: that CPU, in either mode.
+  without the GUI (the highest-numbered it may use; the interpreter lock's hand-overs between its
+  threads then stay on that CPU, see :mod:`.realtime`) and leaves real time to the kernel;
+  ``none``: never; a CPU number: that CPU, in either mode (in real time with a warning).
 """
 
 from __future__ import annotations
@@ -143,8 +143,8 @@ class NodeConfig:
             return value
 
         def as_cpu_affinity(value):
-            text = str(value).strip().lower()
-            if text in ("auto", "none") or (text.isdigit() and not isinstance(value, bool)):
+            text = "auto" if value is None else str(value).strip().lower()
+            if text in ("auto", "none") or text.isdigit():
                 return text
             raise ValueError(f"parameter ~cpu_affinity must be auto, none or a CPU number, got {value!r}")
 
@@ -505,7 +505,7 @@ def main(argv=None) -> int:
     if cfg.robot_ip:
         rospy.loginfo(f"franka_control: robot_ip {cfg.robot_ip!r} is unused: this is the simulated robot")
     try:
-        cpu = cpu_affinity_target(cfg.cpu_affinity, cfg.sim_time)
+        cpu = cpu_affinity_target(cfg.cpu_affinity, cfg.sim_time and not cfg.gui)
     except ValueError as exc:
         rospy.logfatal(f"franka_control: {exc}")
         return 2
@@ -518,6 +518,10 @@ def main(argv=None) -> int:
         else:
             rospy.loginfo(f"franka_control: every thread of the node on CPU {cpu} (cpu_affinity {cfg.cpu_affinity}; "
                           f"{n} threads now, the others inherit it): the interpreter lock's hand-overs stay on one CPU")
+            if not cfg.sim_time and wants_realtime(cfg.realtime_config, cfg.sim_time):
+                rospy.logwarn(f"franka_control: cpu_affinity {cpu} in real time: every thread of the node will be "
+                              f"real-time (SCHED_FIFO) on that one CPU; a flood that keeps it busy can run into the "
+                              f"kernel's real-time throttling (the loop stopped ~50 ms a second: lost packets)")
     gripper_params = None
     if cfg.load_gripper:
         try:
