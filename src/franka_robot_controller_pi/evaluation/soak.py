@@ -246,9 +246,25 @@ class SoakDriver:
         self.wait_sim(self.rng.uniform(0.05, 2.0))
 
     # -- the run ---------------------------------------------------------------------------------
+    def _sample_at_least(self, t: float, wall_limit: float = 30.0):
+        """The simulated time of the newest loop_stats message once one at ``t`` or later has come
+        (None if none has come at all within ``wall_limit`` wall seconds)."""
+        deadline = time.monotonic() + wall_limit
+        while True:
+            with self._lock:
+                newest = self.samples[-1][0] if self.samples else None
+            if (newest is not None and newest >= t) or time.monotonic() >= deadline or self.rospy.is_shutdown():
+                return newest
+            time.sleep(0.01)
+
     def run(self, progress_every: float = 300.0) -> dict:
         self.setup()
-        t0, w0 = self.sim_now(), time.monotonic()
+        # The figures come from loop_stats messages, one per wall second: at speed 0 that is a
+        # simulated time of ~10 s between two.  The run is measured from the newest message at
+        # its start to the first one after its end (else it came up to 2 x 10 s short).
+        t0 = self._sample_at_least(-math.inf)
+        t0 = self.sim_now() if t0 is None else t0
+        w0 = time.monotonic()
         next_progress = t0 + progress_every
         while self.sim_now() - t0 < self.sim_seconds and not self.rospy.is_shutdown():
             self.step()
@@ -257,7 +273,7 @@ class SoakDriver:
                 self.log(f"soak: {self.sim_now() - t0:.0f} s simulated, {time.monotonic() - w0:.0f} s wall, "
                          f"RSS {s.get('rss_kb', 0) / 1024:.1f} MB, reflexes {s.get('reflexes', '?')}")
                 next_progress += progress_every
-        self.wait_sim(2.0)  # a last statistics message from after the end
+        self._sample_at_least(t0 + self.sim_seconds)  # a statistics message from after the end
         return self.figures(t0, w0)
 
     def figures(self, t0: float, w0: float) -> dict:
