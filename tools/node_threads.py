@@ -10,7 +10,7 @@ threads are listed by id only).  With ``--record FILE``, py-spy also samples the
 stacks for the same window (``--format raw``: one line per stack, with its count), and
 ``--top N`` prints the functions where the loop thread (or ``--thread NAME``) spends its time.
 
-    ./env.sh python tools/node_threads.py [--seconds 10] [--args scene:= ...] [--record out.txt]
+    ./env.sh python tools/node_threads.py [--seconds 10] [--args scene:= cpu_affinity:=none ...] [--record out.txt]
 
 This VM's speed swings by more than many changes are worth: compare A and B in pairs run
 back to back, not against figures of another hour.
@@ -131,7 +131,6 @@ def main(argv=None) -> int:
     ap.add_argument("--record", help="py-spy raw stacks of the window into this file")
     ap.add_argument("--top", type=int, default=25)
     ap.add_argument("--thread", default="MainThread", help="the thread whose functions --record prints")
-    ap.add_argument("--pin", type=int, help="pin every thread of franka_control to this CPU (taskset) before measuring")
     args = ap.parse_args(argv)
 
     import rospy
@@ -148,12 +147,6 @@ def main(argv=None) -> int:
         if not args.rest:
             pub.publish(_joint_state(JOINT_NAMES, [1.5, 0.5, 1.5, -0.5, 1.5, 3.0, 1.5], [0.1] * 7))
         pid = _node_pid("/franka_control")
-        if args.pin is not None:
-            for tid in os.listdir(f"/proc/{pid}/task"):
-                try:
-                    os.sched_setaffinity(int(tid), {args.pin})
-                except ProcessLookupError:
-                    pass  # the thread ended
         time.sleep(2.0)
         names = thread_names(pid)
         spy = None
